@@ -1,0 +1,11 @@
+//! dynservo: visual servoing with dynamic image parameters.
+//!
+//! A workbench for the report "Visual servoing using dynamic image
+//! parameters" (Sundareswaran, Bouthemy, Chaumette): the camera's optical axis
+//! is steered onto its unknown direction of translation from the focus of
+//! expansion (Eq. 8) or the 2D affine motion parameters (Eqs. 18, 20, 22).
+//! See `docs/ARCHITECTURE.md` for the data flow.
+
+pub mod camera;
+pub mod image;
+pub mod observation;
