@@ -6,6 +6,17 @@
 //! expansion (Eq. 8) or the 2D affine motion parameters (Eqs. 18, 20, 22).
 //! See `docs/ARCHITECTURE.md` for the data flow.
 
+#![warn(missing_docs)]
+
 pub mod camera;
+pub mod cli;
+pub mod control;
+pub mod error;
 pub mod image;
 pub mod observation;
+pub mod record;
+pub mod render;
+pub mod run;
+pub mod scenario;
+pub mod scene;
+pub mod world;

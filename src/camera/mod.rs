@@ -125,7 +125,14 @@ impl Intrinsics {
         cx: f64,
         cy: f64,
     ) -> Result<Self, CameraError> {
-        let k = Self { width, height, fx, fy, cx, cy };
+        let k = Self {
+            width,
+            height,
+            fx,
+            fy,
+            cx,
+            cy,
+        };
         k.validate()?;
         Ok(k)
     }
@@ -148,23 +155,35 @@ impl Intrinsics {
 
     /// Pixel coordinates to focal-length units.
     pub fn to_focal(&self, p: PixelPoint) -> FocalPoint {
-        FocalPoint { x: (p.u - self.cx) / self.fx, y: (p.v - self.cy) / self.fy }
+        FocalPoint {
+            x: (p.u - self.cx) / self.fx,
+            y: (p.v - self.cy) / self.fy,
+        }
     }
 
     /// Focal-length units to pixel coordinates.
     pub fn to_pixel(&self, p: FocalPoint) -> PixelPoint {
-        PixelPoint { u: self.cx + self.fx * p.x, v: self.cy + self.fy * p.y }
+        PixelPoint {
+            u: self.cx + self.fx * p.x,
+            v: self.cy + self.fy * p.y,
+        }
     }
 
     /// Focal-unit coordinates of the centre of pixel `(i, j)`.
     pub fn pixel_centre_focal(&self, i: usize, j: usize) -> FocalPoint {
-        self.to_focal(PixelPoint { u: i as f64 + 0.5, v: j as f64 + 0.5 })
+        self.to_focal(PixelPoint {
+            u: i as f64 + 0.5,
+            v: j as f64 + 0.5,
+        })
     }
 
     /// The image rectangle in focal units: `(x_min, x_max, y_min, y_max)`.
     pub fn focal_bounds(&self) -> (f64, f64, f64, f64) {
         let lo = self.to_focal(PixelPoint { u: 0.0, v: 0.0 });
-        let hi = self.to_focal(PixelPoint { u: self.width as f64, v: self.height as f64 });
+        let hi = self.to_focal(PixelPoint {
+            u: self.width as f64,
+            v: self.height as f64,
+        });
         (lo.x, hi.x, lo.y, hi.y)
     }
 
@@ -206,7 +225,13 @@ impl Intrinsics {
         if p.y < y0 {
             s = s.min(y0 / p.y);
         }
-        (FocalPoint { x: p.x * s, y: p.y * s }, true)
+        (
+            FocalPoint {
+                x: p.x * s,
+                y: p.y * s,
+            },
+            true,
+        )
     }
 }
 
@@ -247,13 +272,22 @@ mod tests {
 
     #[test]
     fn bad_cameras_are_errors() {
-        assert_eq!(Intrinsics::from_hfov(0, 10, 0.5), Err(CameraError::ZeroSize));
-        assert!(matches!(Intrinsics::from_hfov(10, 10, 0.0), Err(CameraError::BadFieldOfView(_))));
+        assert_eq!(
+            Intrinsics::from_hfov(0, 10, 0.5),
+            Err(CameraError::ZeroSize)
+        );
+        assert!(matches!(
+            Intrinsics::from_hfov(10, 10, 0.0),
+            Err(CameraError::BadFieldOfView(_))
+        ));
         assert!(matches!(
             Intrinsics::from_hfov(10, 10, std::f64::consts::PI),
             Err(CameraError::BadFieldOfView(_))
         ));
-        assert!(matches!(Intrinsics::new(10, 10, 0.0, 1.0, 5.0, 5.0), Err(CameraError::BadFocal(_))));
+        assert!(matches!(
+            Intrinsics::new(10, 10, 0.0, 1.0, 5.0, 5.0),
+            Err(CameraError::BadFocal(_))
+        ));
         assert!(Intrinsics::new(10, 10, 1.0, 1.0, f64::NAN, 5.0).is_err());
     }
 }
@@ -270,7 +304,10 @@ pub struct Pose {
 
 impl Pose {
     /// The identity pose.
-    pub const IDENTITY: Pose = Pose { rotation: glam::DQuat::IDENTITY, translation: glam::DVec3::ZERO };
+    pub const IDENTITY: Pose = Pose {
+        rotation: glam::DQuat::IDENTITY,
+        translation: glam::DVec3::ZERO,
+    };
 
     /// Maps a camera-frame point to the world frame.
     pub fn transform_point(&self, p: glam::DVec3) -> glam::DVec3 {
@@ -300,6 +337,9 @@ impl Pose {
         let x = down.cross(z).normalize();
         let y = z.cross(x);
         let m = glam::DMat3::from_cols(x, y, z);
-        Pose { rotation: glam::DQuat::from_mat3(&m), translation: eye }
+        Pose {
+            rotation: glam::DQuat::from_mat3(&m),
+            translation: eye,
+        }
     }
 }

@@ -105,7 +105,10 @@ impl AffineParams {
     /// The flow the model predicts at a focal-unit point.
     pub fn flow_at(&self, p: FocalPoint) -> (f64, f64) {
         let a = &self.0;
-        (a[0] + a[1] * p.x + a[2] * p.y, a[3] + a[4] * p.x + a[5] * p.y)
+        (
+            a[0] + a[1] * p.x + a[2] * p.y,
+            a[3] + a[4] * p.x + a[5] * p.y,
+        )
     }
 }
 
@@ -186,14 +189,23 @@ impl fmt::Display for Degeneracy {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Degeneracy::NoTexture { pixels_used } => {
-                write!(f, "no texture: only {pixels_used} pixels above the gradient threshold")
+                write!(
+                    f,
+                    "no texture: only {pixels_used} pixels above the gradient threshold"
+                )
             }
             Degeneracy::IllConditioned { condition } => {
-                write!(f, "ill-conditioned least squares (condition {condition:.3e})")
+                write!(
+                    f,
+                    "ill-conditioned least squares (condition {condition:.3e})"
+                )
             }
             Degeneracy::FoeAtInfinity => write!(f, "focus of expansion at infinity (W = 0)"),
             Degeneracy::NonPositiveW { value } => {
-                write!(f, "camera not approaching the scene (W or 1/τc = {value:.3e} ≤ 0)")
+                write!(
+                    f,
+                    "camera not approaching the scene (W or 1/τc = {value:.3e} ≤ 0)"
+                )
             }
             Degeneracy::NonFinite { what } => write!(f, "{what} is not finite"),
             Degeneracy::BadInput { reason } => write!(f, "bad input: {reason}"),

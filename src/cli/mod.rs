@@ -1,0 +1,83 @@
+//! The command line: argument types (clap derive) and what each subcommand does.
+//!
+//! Exit status: 0 on success, 2 on bad input (scenario, URDF, images,
+//! arguments), 1 on a run that could not complete.
+
+mod args;
+
+pub use args::{Cli, Command, RunArgs};
+
+use crate::run::{run_scenario, RunError, RunOptions};
+use crate::scenario::{self, builtin, InputError};
+use std::path::Path;
+
+/// Exit status for success.
+pub const EXIT_OK: i32 = 0;
+/// Exit status for a run that failed.
+pub const EXIT_FAILED: i32 = 1;
+/// Exit status for bad input.
+pub const EXIT_INPUT: i32 = 2;
+
+/// Executes a parsed command line and returns the process exit status.
+pub fn execute(cli: Cli) -> i32 {
+    match dispatch(cli) {
+        Ok(()) => EXIT_OK,
+        Err(RunError::Input(e)) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        Err(RunError::Failed(m)) => {
+            eprintln!("error: {m}");
+            EXIT_FAILED
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<(), RunError> {
+    match cli.command {
+        Command::List => {
+            for (name, text) in builtin::BUILTIN {
+                let summary = scenario::parse(text, name).map(|s| s.scenario.summary().to_string());
+                println!(
+                    "{name:<28} {}",
+                    summary.unwrap_or_else(|e| format!("(invalid: {e})"))
+                );
+            }
+            Ok(())
+        }
+        Command::Run(a) => run(&a),
+        Command::Validate { scenario } => {
+            let loaded = scenario::load(&scenario)?;
+            println!("{}: ok ({})", loaded.source, loaded.scenario.scenario.name);
+            Ok(())
+        }
+        Command::Show { scenario } => {
+            let loaded = scenario::load(&scenario)?;
+            print!("{}", loaded.scenario.to_toml());
+            Ok(())
+        }
+        Command::Inspect { recording } => {
+            let ins = crate::record::inspect::read(Path::new(&recording))
+                .map_err(|e| RunError::Input(InputError::plain(recording.clone(), e.0)))?;
+            print!("{ins}");
+            Ok(())
+        }
+    }
+}
+
+fn run(a: &RunArgs) -> Result<(), RunError> {
+    let loaded = scenario::load(&a.scenario)?;
+    let opts = RunOptions {
+        out: a.out.clone(),
+        csv: a.csv.clone(),
+        json: a.json.clone(),
+        spawn: a.spawn,
+    };
+    let quiet = a.quiet;
+    let summary = run_scenario(&loaded, &opts, |w| eprintln!("warning: {w}"))?;
+    if !quiet {
+        println!("recording: {}", summary.recording);
+    }
+    println!("{}", summary.one_line());
+    Ok(())
+}

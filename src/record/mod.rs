@@ -1,0 +1,299 @@
+//! Recording: every run is streamed to a Rerun `.rrd` file.
+//!
+//! Layout of a recording (timelines `iteration`, a sequence, and `sim_time`,
+//! seconds):
+//!
+//! | entity | what |
+//! |--------|------|
+//! | `scenario` | the resolved scenario, static text document |
+//! | `plots/translation/{U,V,W}` | `T` in the camera frame |
+//! | `plots/rotation/{A,B}` | commanded pan/tilt rate |
+//! | `plots/task/norm` | `‖s − s*‖` |
+//! | `plots/angle/deg` | angle between `T` and the optical axis, degrees |
+//! | `plots/foe/{x,y}`, `plots/foe_true/{x,y}` | observed and true FOE (focal units) |
+//! | `plots/affine/{a1…a6}`, `plots/tau/tau_c` | affine parameters and τc |
+//! | `events` | degeneracies and the final status, as text log |
+//!
+//! A blueprint lays out the report's four plots (translation, rotation, task
+//! function, angle). [`inspect`] reads a recording back with rerun's own
+//! decoder.
+
+pub mod inspect;
+mod layout;
+
+use crate::world::TickRecord;
+use rerun::RecordingStream;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+pub use layout::blueprint;
+
+/// Why a recording could not be written.
+#[derive(Debug)]
+pub struct RecordError {
+    /// The file concerned.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub message: String,
+}
+
+impl fmt::Display for RecordError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.message)
+    }
+}
+
+impl std::error::Error for RecordError {}
+
+/// One named, coloured time series.
+struct Series {
+    path: &'static str,
+    name: &'static str,
+    color: [u8; 3],
+}
+
+const SERIES: &[Series] = &[
+    Series {
+        path: "plots/translation/U",
+        name: "U",
+        color: [228, 26, 28],
+    },
+    Series {
+        path: "plots/translation/V",
+        name: "V",
+        color: [55, 126, 184],
+    },
+    Series {
+        path: "plots/translation/W",
+        name: "W",
+        color: [77, 175, 74],
+    },
+    Series {
+        path: "plots/rotation/A",
+        name: "A",
+        color: [228, 26, 28],
+    },
+    Series {
+        path: "plots/rotation/B",
+        name: "B",
+        color: [55, 126, 184],
+    },
+    Series {
+        path: "plots/task/norm",
+        name: "‖s − s*‖",
+        color: [152, 78, 163],
+    },
+    Series {
+        path: "plots/angle/deg",
+        name: "angle (deg)",
+        color: [255, 127, 0],
+    },
+    Series {
+        path: "plots/foe/x",
+        name: "FOE x",
+        color: [228, 26, 28],
+    },
+    Series {
+        path: "plots/foe/y",
+        name: "FOE y",
+        color: [55, 126, 184],
+    },
+    Series {
+        path: "plots/foe_true/x",
+        name: "true FOE x",
+        color: [251, 154, 153],
+    },
+    Series {
+        path: "plots/foe_true/y",
+        name: "true FOE y",
+        color: [166, 206, 227],
+    },
+    Series {
+        path: "plots/affine/a1",
+        name: "a1",
+        color: [228, 26, 28],
+    },
+    Series {
+        path: "plots/affine/a2",
+        name: "a2",
+        color: [55, 126, 184],
+    },
+    Series {
+        path: "plots/affine/a3",
+        name: "a3",
+        color: [77, 175, 74],
+    },
+    Series {
+        path: "plots/affine/a4",
+        name: "a4",
+        color: [152, 78, 163],
+    },
+    Series {
+        path: "plots/affine/a5",
+        name: "a5",
+        color: [255, 127, 0],
+    },
+    Series {
+        path: "plots/affine/a6",
+        name: "a6",
+        color: [166, 86, 40],
+    },
+    Series {
+        path: "plots/tau/tau_c",
+        name: "τc",
+        color: [77, 77, 77],
+    },
+];
+
+/// Writes a run to a `.rrd` file (and optionally a live viewer).
+pub struct Recorder {
+    rec: RecordingStream,
+    path: PathBuf,
+}
+
+impl Recorder {
+    /// Opens `path` for writing (creating parent directories) and, with
+    /// `spawn`, also streams to a Rerun viewer started for the purpose.
+    /// Returns the recorder and a warning when spawning failed.
+    pub fn create(path: &Path, spawn: bool) -> Result<(Self, Option<String>), RecordError> {
+        let err = |m: String| RecordError {
+            path: path.to_path_buf(),
+            message: m,
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| err(format!("cannot create directory: {e}")))?;
+        }
+        // Fail early and clearly when the file cannot be written.
+        std::fs::File::create(path).map_err(|e| err(format!("cannot write recording: {e}")))?;
+        let builder = rerun::RecordingStreamBuilder::new("dynservo");
+        let mut warning = None;
+        let rec = if spawn {
+            match rerun::spawn(&rerun::SpawnOptions::default()) {
+                Ok(_) => {
+                    let file = rerun::sink::FileSink::new(path).map_err(|e| err(e.to_string()))?;
+                    builder
+                        .set_sinks((rerun::sink::GrpcSink::default(), file))
+                        .map_err(|e| err(e.to_string()))?
+                }
+                Err(e) => {
+                    warning = Some(format!(
+                        "could not spawn a Rerun viewer ({e}); writing the file only"
+                    ));
+                    builder.save(path).map_err(|e| err(e.to_string()))?
+                }
+            }
+        } else {
+            builder.save(path).map_err(|e| err(e.to_string()))?
+        };
+        let me = Self {
+            rec,
+            path: path.to_path_buf(),
+        };
+        me.log_series_styles();
+        Ok((me, warning))
+    }
+
+    /// The underlying stream, for worlds that log more (images, 3D).
+    pub fn stream(&self) -> &RecordingStream {
+        &self.rec
+    }
+
+    /// The output file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn log_series_styles(&self) {
+        for s in SERIES {
+            let style = rerun::SeriesLines::new()
+                .with_names([s.name])
+                .with_colors([s.color]);
+            let _ = self.rec.log_static(s.path, &style);
+        }
+    }
+
+    /// Logs the resolved scenario text and the report-style blueprint.
+    pub fn log_scenario(&self, resolved_toml: &str, is_robot: bool) {
+        let doc = rerun::TextDocument::new(resolved_toml.to_string());
+        let _ = self.rec.log_static("scenario", &doc);
+        let _ = blueprint(is_robot).send(
+            &self.rec,
+            rerun::blueprint::BlueprintActivation {
+                make_active: true,
+                make_default: true,
+            },
+        );
+    }
+
+    /// Sets both timelines for iteration `k` at `sim_time` seconds.
+    pub fn set_time(&self, k: u32, sim_time: f64) {
+        self.rec.set_time_sequence("iteration", k as i64);
+        self.rec.set_duration_secs("sim_time", sim_time);
+    }
+
+    fn scalar(&self, path: &str, v: f64) {
+        if v.is_finite() {
+            let _ = self.rec.log(path, &rerun::Scalars::single(v));
+        }
+    }
+
+    /// Logs one iteration's time series (sets the timelines first).
+    pub fn log_tick(&self, r: &TickRecord) {
+        self.set_time(r.iteration, r.sim_time);
+        let t = r.translation;
+        self.scalar("plots/translation/U", t[0]);
+        self.scalar("plots/translation/V", t[1]);
+        self.scalar("plots/translation/W", t[2]);
+        self.scalar("plots/rotation/A", r.rotation.a);
+        self.scalar("plots/rotation/B", r.rotation.b);
+        self.scalar("plots/task/norm", r.task_norm());
+        self.scalar("plots/angle/deg", r.angle_deg);
+        if let Some([x, y]) = r.foe {
+            self.scalar("plots/foe/x", x);
+            self.scalar("plots/foe/y", y);
+        }
+        if let Some([x, y]) = r.foe_true {
+            self.scalar("plots/foe_true/x", x);
+            self.scalar("plots/foe_true/y", y);
+        }
+        if let Some(a) = r.affine {
+            for (i, v) in a.iter().enumerate() {
+                self.scalar(&format!("plots/affine/a{}", i + 1), *v);
+            }
+        }
+        if let Some(it) = r.inv_tau {
+            if it != 0.0 {
+                self.scalar("plots/tau/tau_c", 1.0 / it);
+            }
+        }
+        if let Some(code) = r.degeneracy {
+            self.event(&format!(
+                "iteration {}: degenerate observation: {code}",
+                r.iteration
+            ));
+        }
+    }
+
+    /// Logs the true angle after the last iteration (at the current time).
+    pub fn log_final_angle(&self, angle_deg: f64) {
+        self.scalar("plots/angle/deg", angle_deg);
+    }
+
+    /// Logs a text event at the current time.
+    pub fn event(&self, text: &str) {
+        let _ = self
+            .rec
+            .log("events", &rerun::TextLog::new(text.to_string()));
+    }
+
+    /// Flushes everything to disk.
+    pub fn finish(self) -> Result<(), RecordError> {
+        self.rec.flush_blocking().map_err(|e| RecordError {
+            path: self.path.clone(),
+            message: e.to_string(),
+        })?;
+        drop(self.rec);
+        Ok(())
+    }
+}

@@ -1,0 +1,576 @@
+//! dynservo's own software rasterizer for the floor scene of §6.2–6.3.
+//!
+//! Pipeline per frame (no allocation in steady state):
+//! 1. vertices to camera space (static geometry and the moving box at its
+//!    pose), Lambertian shading of the box's vertices with the fixed light;
+//! 2. per triangle: trivial frustum reject, clipping in camera space against
+//!    the near plane and a guard band ([`clip`]), projection with the pinhole
+//!    model `u = fx X/Z + cx`, `v = fy Y/Z + cy` (Eq. 2 in pixels), back-face
+//!    culling, setup;
+//! 3. binning into 32×32 tiles and tiled rasterization ([`raster`]);
+//! 4. optional seeded sensor noise.
+//!
+//! Anti-aliasing (the estimators differentiate the image, so aliasing is
+//! error): textures are procedural noise baked into mipmapped tiles at
+//! renderer creation and sampled trilinearly with the exact perspective
+//! footprint ([`texture`]); silhouettes are anti-aliased by 4× rotated-grid
+//! multisampling (shading once per pixel and triangle, coverage and depth per
+//! sample). The report's acquisition path ([`Acquisition::Report`]: render at
+//! 4× and keep one pixel in 4×4 without filtering) is rendered exactly as
+//! that: one point sample per pixel at its centre with the texture filtered
+//! for the 4× finer footprint (mip bias −2), which equals rendering at 4× with
+//! a principal point chosen so that the kept pixels sit on the output pixel
+//! centres.
+
+pub mod clip;
+pub mod flow;
+pub mod frame;
+pub mod raster;
+pub mod texture;
+
+pub use flow::{exact_flow, point_flow, FlowField};
+pub use frame::Frame;
+
+use crate::camera::{CameraError, Intrinsics, Pose};
+use crate::scene::rng::{mix, SplitMix64};
+use crate::scene::{Acquisition, MeshData, Scene, TextureSpec, BACKGROUND_ID, MOVING_BOX_ID};
+use clip::{CamVert, Plane, MAX_POLY};
+use raster::{Setup, Shading, TileBuf, RGSS4, TILE};
+use std::fmt;
+use texture::{MipTexture, TEXELS_PER_FEATURE};
+
+/// Near clipping plane distance (m).
+pub const NEAR: f32 = 0.01;
+/// Gray level of pixels that see no surface.
+pub const BACKGROUND_GRAY: f32 = 0.0;
+
+/// Why the renderer cannot be built or cannot render.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RenderError {
+    /// The intrinsics are unusable (zero size, bad focal length…).
+    Camera(CameraError),
+    /// A pose is not finite or its rotation is the zero quaternion.
+    BadPose,
+    /// The scene has no triangle to render.
+    EmptyScene,
+    /// A texture parameter is unusable (scale, contrast, octaves).
+    BadTexture(String),
+    /// A buffer does not match the intrinsics' size.
+    SizeMismatch,
+}
+
+impl fmt::Display for RenderError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RenderError::Camera(e) => write!(f, "bad camera: {e}"),
+            RenderError::BadPose => write!(f, "pose must be finite with a non-zero rotation"),
+            RenderError::EmptyScene => write!(f, "the scene has nothing to render"),
+            RenderError::BadTexture(m) => write!(f, "bad texture: {m}"),
+            RenderError::SizeMismatch => write!(f, "frame size does not match the intrinsics"),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// A triangle of the renderer's geometry.
+#[derive(Debug, Clone, Copy)]
+struct Tri {
+    v: [u32; 3],
+    tex: u8,
+    contrast: f32,
+    id: u16,
+}
+
+/// The moving box's geometry in its local frame.
+#[derive(Debug, Clone, Default)]
+struct BoxGeom {
+    /// Local positions, normals, texture coordinates, albedo.
+    pos: Vec<[f32; 3]>,
+    nrm: Vec<[f32; 3]>,
+    uv: Vec<[f32; 2]>,
+    tris: Vec<[u32; 3]>,
+    gray: f32,
+    default_pose: Option<Pose>,
+}
+
+/// Renders a [`Scene`] seen by a pinhole camera. Build once; each
+/// [`Renderer::render`] reuses every buffer.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    k: Intrinsics,
+    textures: Vec<MipTexture>,
+    /// Static vertices: world position and attributes (u, v, shade in `CamVert` fields).
+    world: Vec<CamVert>,
+    tris: Vec<Tri>,
+    boxg: BoxGeom,
+    light: [f32; 3],
+    ambient: f32,
+    noise_sigma: f32,
+    seed: u64,
+    samples: usize,
+    lod_bias: f32,
+    frame_index: u64,
+    // Scratch.
+    cam: Vec<CamVert>,
+    codes: Vec<u32>,
+    setups: Vec<Setup>,
+    bin_count: Vec<u32>,
+    bin_start: Vec<u32>,
+    bin_items: Vec<u32>,
+    tile: TileBuf,
+}
+
+fn check_texture(name: &str, t: &TextureSpec) -> Result<(), RenderError> {
+    if !(t.scale.is_finite() && t.scale > 0.0) {
+        return Err(RenderError::BadTexture(format!(
+            "{name}: scale must be finite and > 0 (got {})",
+            t.scale
+        )));
+    }
+    if !(t.contrast.is_finite() && (0.0..1.0).contains(&t.contrast)) {
+        return Err(RenderError::BadTexture(format!(
+            "{name}: contrast must be in [0, 1)"
+        )));
+    }
+    if !(1..=7).contains(&t.octaves) {
+        return Err(RenderError::BadTexture(format!(
+            "{name}: octaves must be in 1..=7"
+        )));
+    }
+    Ok(())
+}
+
+fn lambert(n: [f32; 3], l: [f32; 3], ambient: f32) -> f32 {
+    let c = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
+    ambient + (1.0 - ambient) * c
+}
+
+fn bake(size: u32, t: &TextureSpec) -> MipTexture {
+    MipTexture::bake(size, t.octaves, t.seed)
+}
+
+impl Renderer {
+    /// Builds the renderer: validates the camera and the scene, triangulates
+    /// the geometry and bakes the textures (floor 1024², clutter and box 256²
+    /// texels with mip chains).
+    pub fn new(k: Intrinsics, scene: &Scene) -> Result<Renderer, RenderError> {
+        k.validate().map_err(RenderError::Camera)?;
+        check_texture("floor", &scene.floor.texture)?;
+        if !scene.clutter.is_empty() {
+            check_texture("clutter", &scene.clutter_texture)?;
+        }
+        if let Some(b) = &scene.moving_box {
+            check_texture("moving_box", &b.texture)?;
+        }
+        let l = scene.light_dir;
+        if !(l.is_finite()
+            && l.length() > 1e-12
+            && scene.ambient.is_finite()
+            && scene.noise_sigma.is_finite())
+        {
+            return Err(RenderError::BadTexture(
+                "light direction, ambient and noise must be finite".into(),
+            ));
+        }
+        let l = l.normalize();
+        let light = [l.x as f32, l.y as f32, l.z as f32];
+        let ambient = scene.ambient.clamp(0.0, 1.0) as f32;
+        let textures = vec![
+            bake(1024, &scene.floor.texture),
+            bake(256, &scene.clutter_texture),
+            bake(
+                256,
+                scene
+                    .moving_box
+                    .as_ref()
+                    .map(|b| &b.texture)
+                    .unwrap_or(&scene.clutter_texture),
+            ),
+        ];
+        let mut world = Vec::new();
+        let mut tris = Vec::new();
+        let mut boxg = BoxGeom::default();
+        for m in scene.triangle_meshes() {
+            let (tex, spec, seed) = match m.object_id {
+                0 => (0u8, scene.floor.texture, 0u64),
+                MOVING_BOX_ID => (
+                    2u8,
+                    scene
+                        .moving_box
+                        .map(|b| b.texture)
+                        .unwrap_or(scene.clutter_texture),
+                    0,
+                ),
+                id => {
+                    let s = scene
+                        .clutter
+                        .iter()
+                        .find(|o| o.id == id)
+                        .map(|o| o.texture_seed)
+                        .unwrap_or(0);
+                    (1u8, scene.clutter_texture, s)
+                }
+            };
+            let texel = (spec.scale / TEXELS_PER_FEATURE) as f32;
+            let tsize = textures[tex as usize].size as f32;
+            let off = [
+                ((seed & 0xFFFF) as f32 / 65536.0) * tsize,
+                ((seed >> 16 & 0xFFFF) as f32 / 65536.0) * tsize,
+            ];
+            let uv = |s: [f32; 2]| [s[0] / texel + off[0], s[1] / texel + off[1]];
+            if m.object_id == MOVING_BOX_ID {
+                boxg = BoxGeom {
+                    tris: m.triangles.clone(),
+                    pos: m.positions.clone(),
+                    nrm: m.normals.clone(),
+                    uv: m.surface_m.iter().map(|&s| uv(s)).collect(),
+                    gray: m.gray.first().copied().unwrap_or(0.0),
+                    default_pose: scene.moving_box.map(|b| b.start_pose),
+                };
+                continue;
+            }
+            push_mesh(
+                &m,
+                &mut world,
+                &mut tris,
+                tex,
+                spec.contrast as f32,
+                light,
+                ambient,
+                uv,
+            );
+        }
+        let base = world.len() as u32;
+        let contrast = scene
+            .moving_box
+            .map(|b| b.texture.contrast as f32)
+            .unwrap_or(0.0);
+        for t in &boxg.tris {
+            tris.push(Tri {
+                v: [t[0] + base, t[1] + base, t[2] + base],
+                tex: 2,
+                contrast,
+                id: MOVING_BOX_ID,
+            });
+        }
+        if tris.is_empty() {
+            return Err(RenderError::EmptyScene);
+        }
+        let (samples, lod_bias) = match scene.acquisition {
+            Acquisition::Direct if scene.antialias_samples >= 4 => (4, 0.0),
+            Acquisition::Direct => (1, 0.0),
+            Acquisition::Report => (1, -2.0),
+        };
+        let nverts = world.len() + boxg.pos.len();
+        let (tiles_x, tiles_y) = (k.width.div_ceil(TILE), k.height.div_ceil(TILE));
+        Ok(Renderer {
+            k,
+            textures,
+            world,
+            setups: Vec::with_capacity(tris.len() * 2),
+            tris,
+            boxg,
+            light,
+            ambient,
+            noise_sigma: scene.noise_sigma.max(0.0) as f32,
+            seed: scene.seed,
+            samples,
+            lod_bias,
+            frame_index: 0,
+            cam: vec![CamVert::default(); nverts],
+            codes: vec![0; nverts],
+            bin_count: vec![0; tiles_x * tiles_y],
+            bin_start: vec![0; tiles_x * tiles_y + 1],
+            bin_items: Vec::new(),
+            tile: TileBuf::new(samples),
+        })
+    }
+
+    /// The camera intrinsics.
+    pub fn intrinsics(&self) -> &Intrinsics {
+        &self.k
+    }
+
+    /// Sets the index of the next rendered frame (seeds the sensor noise;
+    /// incremented by every [`Renderer::render`]).
+    pub fn set_frame_index(&mut self, n: u64) {
+        self.frame_index = n;
+    }
+
+    /// Renders the scene seen from `camera` (world_from_camera) with the
+    /// moving box at `moving_box_pose` (world_from_box; `None` = its start
+    /// pose) into `frame`, resizing it if needed. No allocation in steady state.
+    pub fn render(
+        &mut self,
+        camera: &Pose,
+        moving_box_pose: Option<&Pose>,
+        frame: &mut Frame,
+    ) -> Result<(), RenderError> {
+        for p in [Some(camera), moving_box_pose].into_iter().flatten() {
+            if !p.is_finite() || p.rotation.length() < 1e-9 {
+                return Err(RenderError::BadPose);
+            }
+        }
+        let (w, h) = (self.k.width, self.k.height);
+        frame.resize(w, h);
+        frame.frame_index = self.frame_index;
+        let cam_from_world = glam::DMat3::from_quat(camera.rotation.normalize().inverse());
+        let rf = cam_from_world.to_cols_array().map(|v| v as f32);
+        let c = camera.translation;
+        // World → camera for the static vertices (relative to the camera centre).
+        let ns = self.world.len();
+        let (cxw, cyw, czw) = (c.x as f32, c.y as f32, c.z as f32);
+        let m = glam::Mat3::from_cols_array(&rf);
+        for (dst, src) in self.cam[..ns].iter_mut().zip(&self.world) {
+            let v = m * glam::Vec3::new(src.p[0] - cxw, src.p[1] - cyw, src.p[2] - czw);
+            *dst = CamVert {
+                p: [v.x, v.y, v.z],
+                ..*src
+            };
+        }
+        if let Some(bp) = moving_box_pose.copied().or(self.boxg.default_pose) {
+            if !self.boxg.pos.is_empty() {
+                let br = glam::DMat3::from_quat(bp.rotation.normalize());
+                let cam_from_box = cam_from_world * br;
+                let t = cam_from_world * (bp.translation - c);
+                let mb =
+                    glam::Mat3::from_cols_array(&cam_from_box.to_cols_array().map(|v| v as f32));
+                let tb = t.as_vec3();
+                let brf = glam::Mat3::from_cols_array(&br.to_cols_array().map(|v| v as f32));
+                for (i, dst) in self.cam[ns..].iter_mut().enumerate() {
+                    let p = self.boxg.pos[i];
+                    let v = mb * glam::Vec3::from_array(p) + tb;
+                    let n = brf * glam::Vec3::from_array(self.boxg.nrm[i]);
+                    dst.p = [v.x, v.y, v.z];
+                    dst.u = self.boxg.uv[i][0];
+                    dst.v = self.boxg.uv[i][1];
+                    dst.s = self.boxg.gray * lambert(n.to_array(), self.light, self.ambient);
+                }
+            }
+        } else {
+            // No pose known: put the box behind the camera so it is culled.
+            for dst in self.cam[ns..].iter_mut() {
+                dst.p = [0.0, 0.0, -1.0];
+            }
+        }
+        let (fx, fy, cx, cy) = (
+            self.k.fx as f32,
+            self.k.fy as f32,
+            self.k.cx as f32,
+            self.k.cy as f32,
+        );
+        let (wf, hf) = (w as f32, h as f32);
+        let guard = wf.max(hf);
+        let clip_planes = clip::clip_planes(wf, hf, fx, fy, cx, cy, NEAR, guard);
+        let img_planes = clip::clip_planes(wf, hf, fx, fy, cx, cy, NEAR, 0.0);
+        // Outcodes: bits 0–4 clip planes (guard band), bits 5–9 image planes.
+        for (code, v) in self.codes.iter_mut().zip(&self.cam) {
+            *code = clip::outcode(&clip_planes, &v.p) | (clip::outcode(&img_planes, &v.p) << 5);
+        }
+        self.setups.clear();
+        let kk = [fx, fy, cx, cy];
+        let (wi, hi) = (w as i32, h as i32);
+        for t in &self.tris {
+            let [a, b, cc] = t.v.map(|i| i as usize);
+            let (ca, cb, ccc) = (self.codes[a], self.codes[b], self.codes[cc]);
+            if (ca & cb & ccc) >> 5 != 0 {
+                continue; // entirely outside one image plane or behind the near plane
+            }
+            let clip_mask = (ca | cb | ccc) & 0x1F;
+            if clip_mask == 0 {
+                if let Some(s) = raster::setup(
+                    [&self.cam[a], &self.cam[b], &self.cam[cc]],
+                    kk,
+                    wi,
+                    hi,
+                    t.tex,
+                    t.contrast,
+                    t.id,
+                ) {
+                    self.setups.push(s);
+                }
+                continue;
+            }
+            let mut poly = [CamVert::default(); MAX_POLY];
+            poly[0] = self.cam[a];
+            poly[1] = self.cam[b];
+            poly[2] = self.cam[cc];
+            let n = clip::clip_polygon(&clip_planes as &[Plane], clip_mask, &mut poly, 3);
+            for i in 1..n.saturating_sub(1) {
+                if let Some(s) = raster::setup(
+                    [&poly[0], &poly[i], &poly[i + 1]],
+                    kk,
+                    wi,
+                    hi,
+                    t.tex,
+                    t.contrast,
+                    t.id,
+                ) {
+                    self.setups.push(s);
+                }
+            }
+        }
+        self.bin();
+        self.raster_all(frame);
+        if self.noise_sigma > 0.0 {
+            let mut rng = SplitMix64::stream(self.seed, mix(self.frame_index ^ 0x5E45_0000));
+            let scale = self.noise_sigma * 3.0f32.sqrt() / 65536.0;
+            for g in frame.gray.data.iter_mut() {
+                let r = rng.next_u64();
+                // Irwin–Hall(4): sum of four 16-bit uniforms, centred and scaled to unit variance.
+                let s = (r & 0xFFFF) + (r >> 16 & 0xFFFF) + (r >> 32 & 0xFFFF) + (r >> 48);
+                *g += (s as f32 - 2.0 * 65535.0) * scale;
+            }
+        }
+        self.frame_index += 1;
+        Ok(())
+    }
+
+    fn bin(&mut self) {
+        let tiles_x = self.k.width.div_ceil(TILE);
+        let nt = self.bin_count.len();
+        self.bin_count.fill(0);
+        let range = |s: &Setup| {
+            let x0 = s.bbox[0] as usize / TILE;
+            let x1 = (s.bbox[2] as usize - 1) / TILE;
+            let y0 = s.bbox[1] as usize / TILE;
+            let y1 = (s.bbox[3] as usize - 1) / TILE;
+            (x0, x1, y0, y1)
+        };
+        for s in &self.setups {
+            let (x0, x1, y0, y1) = range(s);
+            for ty in y0..=y1 {
+                for tx in x0..=x1 {
+                    self.bin_count[ty * tiles_x + tx] += 1;
+                }
+            }
+        }
+        self.bin_start[0] = 0;
+        for t in 0..nt {
+            self.bin_start[t + 1] = self.bin_start[t] + self.bin_count[t];
+        }
+        self.bin_items.clear();
+        self.bin_items.resize(self.bin_start[nt] as usize, 0);
+        self.bin_count.fill(0);
+        for (i, s) in self.setups.iter().enumerate() {
+            let (x0, x1, y0, y1) = range(s);
+            for ty in y0..=y1 {
+                for tx in x0..=x1 {
+                    let t = ty * tiles_x + tx;
+                    self.bin_items[(self.bin_start[t] + self.bin_count[t]) as usize] = i as u32;
+                    self.bin_count[t] += 1;
+                }
+            }
+        }
+    }
+
+    fn raster_all(&mut self, frame: &mut Frame) {
+        let (w, h) = (self.k.width, self.k.height);
+        let tiles_x = w.div_ceil(TILE);
+        let sh = Shading {
+            textures: &self.textures,
+            lod_bias: self.lod_bias,
+        };
+        let s = self.samples;
+        let inv = 1.0 / s as f32;
+        for ty in 0..h.div_ceil(TILE) {
+            for tx in 0..tiles_x {
+                let t = ty * tiles_x + tx;
+                let (x0, y0) = (tx * TILE, ty * TILE);
+                let (tw, th) = (TILE.min(w - x0), TILE.min(h - y0));
+                self.tile.clear(BACKGROUND_ID, BACKGROUND_GRAY);
+                for &i in
+                    &self.bin_items[self.bin_start[t] as usize..self.bin_start[t + 1] as usize]
+                {
+                    let st = &self.setups[i as usize];
+                    if s == 4 {
+                        raster::raster_tile::<4>(
+                            st,
+                            x0 as i32,
+                            y0 as i32,
+                            tw as i32,
+                            th as i32,
+                            &RGSS4,
+                            &mut self.tile,
+                            &sh,
+                        );
+                    } else {
+                        raster::raster_tile::<1>(
+                            st,
+                            x0 as i32,
+                            y0 as i32,
+                            tw as i32,
+                            th as i32,
+                            &[[0.0, 0.0]],
+                            &mut self.tile,
+                            &sh,
+                        );
+                    }
+                }
+                for j in 0..th {
+                    let dst = (y0 + j) * w + x0;
+                    for i in 0..tw {
+                        let p = j * TILE + i;
+                        let sum: f32 = self.tile.scol[p * s..p * s + s].iter().sum();
+                        frame.gray.data[dst + i] = sum * inv;
+                        let q = self.tile.cq[p];
+                        frame.depth.data[dst + i] = if q > 0.0 { 1.0 / q } else { 0.0 };
+                        frame.ids[dst + i] = self.tile.cid[p];
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn push_mesh(
+    m: &MeshData,
+    world: &mut Vec<CamVert>,
+    tris: &mut Vec<Tri>,
+    tex: u8,
+    contrast: f32,
+    light: [f32; 3],
+    ambient: f32,
+    uv: impl Fn([f32; 2]) -> [f32; 2],
+) {
+    let base = world.len() as u32;
+    for i in 0..m.positions.len() {
+        let t = uv(m.surface_m[i]);
+        world.push(CamVert {
+            p: m.positions[i],
+            u: t[0],
+            v: t[1],
+            s: m.gray[i] * lambert(m.normals[i], light, ambient),
+        });
+    }
+    for t in &m.triangles {
+        tris.push(Tri {
+            v: [t[0] + base, t[1] + base, t[2] + base],
+            tex,
+            contrast,
+            id: m.object_id,
+        });
+    }
+}
+
+/// Renders one frame of `scene` as 8-bit gray (row-major, `k.width × k.height`):
+/// a one-shot convenience for `dynservo render` (allocates; use [`Renderer`]
+/// in loops). `frame_index` seeds the sensor noise.
+pub fn render_to_u8(
+    scene: &Scene,
+    k: Intrinsics,
+    camera: &Pose,
+    moving_box_pose: Option<&Pose>,
+    frame_index: u64,
+) -> Result<Vec<u8>, RenderError> {
+    let mut r = Renderer::new(k, scene)?;
+    r.set_frame_index(frame_index);
+    let mut f = Frame::new(&k);
+    r.render(camera, moving_box_pose, &mut f)?;
+    Ok(f.gray.to_u8())
+}
+
+#[cfg(test)]
+mod tests;

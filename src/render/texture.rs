@@ -1,0 +1,270 @@
+//! Procedural textures baked into mipmapped tiles, sampled trilinearly.
+//!
+//! A texture is tileable value noise (smoothstep-interpolated random lattice
+//! values, several octaves each twice as coarse, amplitude ×1.5 per octave so
+//! that every scale carries gradient), normalised to [-1, 1]. It is baked
+//! once at renderer creation into a power-of-two tile with a full box-filtered
+//! mip chain; per-pixel sampling is trilinear (bilinear in the two mip levels
+//! around the pixel's footprint), which removes texture aliasing — the
+//! estimators differentiate the image, so aliasing would be error.
+//!
+//! Texture coordinates are in level-0 texels; one texel is a quarter of the
+//! finest feature size ([`TEXELS_PER_FEATURE`]), so the finest octave's
+//! lattice spacing is 4 texels.
+
+use crate::scene::rng::mix;
+
+/// Level-0 texels per finest-feature length.
+pub const TEXELS_PER_FEATURE: f64 = 4.0;
+
+/// A tileable square texture with its mip chain.
+#[derive(Debug, Clone)]
+pub struct MipTexture {
+    /// Level-0 side in texels (a power of two).
+    pub size: u32,
+    /// All levels, level 0 first, each `side²` samples row-major.
+    data: Vec<f32>,
+    /// Start of each level in `data`.
+    offsets: Vec<usize>,
+    /// Highest level index.
+    max_level: u32,
+}
+
+#[inline]
+fn smooth(t: f32) -> f32 {
+    t * t * (3.0 - 2.0 * t)
+}
+
+impl MipTexture {
+    /// Bakes `octaves` of value noise into a `size × size` tile (`size` a
+    /// power of two, at least `8 · 2^(octaves-1)`), with its mip chain.
+    pub fn bake(size: u32, octaves: u32, seed: u64) -> MipTexture {
+        let n = size as usize;
+        let mut base = vec![0.0f32; n * n];
+        let mut amp = 1.0f32;
+        for oct in 0..octaves {
+            let spacing = (4u32 << oct).min(size);
+            let cells = (size / spacing).max(1);
+            let lattice: Vec<f32> = (0..cells * cells)
+                .map(|i| {
+                    let h = mix(seed ^ mix(((oct as u64) << 40) ^ i as u64));
+                    (h >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+                })
+                .collect();
+            let inv = 1.0 / spacing as f32;
+            for j in 0..n {
+                let fy = (j as f32 + 0.5) * inv;
+                let cy = fy.floor();
+                let ty = smooth(fy - cy);
+                let y0 = (cy as u32) % cells;
+                let y1 = (y0 + 1) % cells;
+                for i in 0..n {
+                    let fx = (i as f32 + 0.5) * inv;
+                    let cx = fx.floor();
+                    let tx = smooth(fx - cx);
+                    let x0 = (cx as u32) % cells;
+                    let x1 = (x0 + 1) % cells;
+                    let l = |x: u32, y: u32| lattice[(y * cells + x) as usize];
+                    let a = l(x0, y0) + (l(x1, y0) - l(x0, y0)) * tx;
+                    let b = l(x0, y1) + (l(x1, y1) - l(x0, y1)) * tx;
+                    base[j * n + i] += amp * (a + (b - a) * ty);
+                }
+            }
+            amp *= 1.5;
+        }
+        let mean = base.iter().map(|&v| v as f64).sum::<f64>() / base.len() as f64;
+        let max = base
+            .iter()
+            .map(|&v| (v as f64 - mean).abs())
+            .fold(1e-12, f64::max);
+        for v in &mut base {
+            *v = ((*v as f64 - mean) / max) as f32;
+        }
+        // Mip chain by 2×2 box filtering (exact for a power-of-two tile).
+        let mut data = base;
+        let mut offsets = vec![0usize];
+        let mut side = n;
+        let mut start = 0usize;
+        while side > 1 {
+            let half = side / 2;
+            let next = data.len();
+            for j in 0..half {
+                for i in 0..half {
+                    let p = |x: usize, y: usize| data[start + y * side + x];
+                    let v = 0.25
+                        * (p(2 * i, 2 * j)
+                            + p(2 * i + 1, 2 * j)
+                            + p(2 * i, 2 * j + 1)
+                            + p(2 * i + 1, 2 * j + 1));
+                    data.push(v);
+                }
+            }
+            offsets.push(next);
+            start = next;
+            side = half;
+        }
+        let max_level = (offsets.len() - 1) as u32;
+        MipTexture {
+            size,
+            data,
+            offsets,
+            max_level,
+        }
+    }
+
+    /// Precomputes the two mip levels and blend weight for level of detail
+    /// `lod` (log2 of the pixel footprint in level-0 texels; ≤ 0 magnifies).
+    #[inline]
+    pub fn levels(&self, lod: f32) -> Levels {
+        let top = self.max_level as f32;
+        let (l0, f) = if lod.is_nan() || lod <= 0.0 {
+            (0, 0.0)
+        } else if lod >= top {
+            (self.max_level, 0.0)
+        } else {
+            let l = lod as u32;
+            (l, lod - l as f32)
+        };
+        let l1 = (l0 + 1).min(self.max_level);
+        let lv = |l: u32| Level {
+            offset: self.offsets[l as usize],
+            mask: (self.size >> l) as i32 - 1,
+            shift: (self.size >> l).trailing_zeros(),
+            scale: 1.0 / (1u32 << l) as f32,
+        };
+        Levels {
+            a: lv(l0),
+            b: lv(l1),
+            f,
+        }
+    }
+
+    /// Bilinear sample of one level at level-0 texel coordinates (wrapping).
+    #[inline(always)]
+    fn bilinear(&self, lv: &Level, u: f32, v: f32) -> f32 {
+        let x = u * lv.scale - 0.5;
+        let y = v * lv.scale - 0.5;
+        let (ix, tx) = floor_frac(x);
+        let (iy, ty) = floor_frac(y);
+        let x0 = (ix & lv.mask) as usize;
+        let y0 = (iy & lv.mask) as usize;
+        let x1 = ((ix + 1) & lv.mask) as usize;
+        let y1 = ((iy + 1) & lv.mask) as usize;
+        let side2 = 1usize << (2 * lv.shift);
+        let d = &self.data[lv.offset..lv.offset + side2];
+        let (r0, r1) = (y0 << lv.shift, y1 << lv.shift);
+        let m = side2 - 1;
+        // Indices are masked into the level, so the checks below never fail
+        // (and the optimiser can drop them).
+        let (a, b, c, e) = (
+            d[(r0 + x0) & m],
+            d[(r0 + x1) & m],
+            d[(r1 + x0) & m],
+            d[(r1 + x1) & m],
+        );
+        let top = a + (b - a) * tx;
+        let bot = c + (e - c) * tx;
+        top + (bot - top) * ty
+    }
+
+    /// Trilinear sample at level-0 texel coordinates `(u, v)` with levels
+    /// from [`MipTexture::levels`].
+    #[inline(always)]
+    pub fn sample(&self, lv: &Levels, u: f32, v: f32) -> f32 {
+        let a = self.bilinear(&lv.a, u, v);
+        if lv.f == 0.0 {
+            return a;
+        }
+        let b = self.bilinear(&lv.b, u, v);
+        a + (b - a) * lv.f
+    }
+
+    /// Trilinear sample with level of detail `lod`.
+    pub fn sample_lod(&self, u: f32, v: f32, lod: f32) -> f32 {
+        self.sample(&self.levels(lod), u, v)
+    }
+
+    /// The level-0 texel at integer coordinates (wrapping).
+    pub fn texel(&self, i: i64, j: i64) -> f32 {
+        let m = self.size as i64 - 1;
+        self.data[((j & m) * self.size as i64 + (i & m)) as usize]
+    }
+}
+
+/// One mip level's addressing.
+#[derive(Debug, Clone, Copy)]
+pub struct Level {
+    offset: usize,
+    mask: i32,
+    shift: u32,
+    scale: f32,
+}
+
+/// The two mip levels of a trilinear lookup and the blend weight between them.
+#[derive(Debug, Clone, Copy)]
+pub struct Levels {
+    a: Level,
+    b: Level,
+    f: f32,
+}
+
+/// `(floor(x), x − floor(x))` without a libm call (|x| < 2³¹).
+#[inline(always)]
+fn floor_frac(x: f32) -> (i32, f32) {
+    let i = x as i32;
+    let i = i - ((x < i as f32) as i32);
+    (i, x - i as f32)
+}
+
+/// Fast approximate `log2(x)` for `x > 0` (error below 0.01), used for the
+/// level of detail.
+#[inline(always)]
+pub fn fast_log2(x: f32) -> f32 {
+    let bits = x.to_bits();
+    let e = ((bits >> 23) & 0xFF) as i32 - 127;
+    let m = f32::from_bits((bits & 0x007F_FFFF) | 0x3F80_0000);
+    e as f32 + (-0.344_848_43 * m + 2.024_665_8) * m - 1.674_877_6
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn baked_noise_is_normalised_tileable_and_filtered() {
+        let t = MipTexture::bake(64, 3, 5);
+        let n = 64 * 64;
+        let mean: f32 = (0..n).map(|k| t.texel(k % 64, k / 64)).sum::<f32>() / n as f32;
+        assert!(mean.abs() < 1e-4);
+        let max = (0..n)
+            .map(|k| t.texel(k % 64, k / 64).abs())
+            .fold(0.0, f32::max);
+        assert!((max - 1.0).abs() < 1e-5);
+        // Wrapping: the seam is no rougher than the interior.
+        let seam = (0..64)
+            .map(|j| (t.texel(63, j) - t.texel(64, j)).abs())
+            .fold(0.0, f32::max);
+        let inner = (0..64)
+            .map(|j| (t.texel(31, j) - t.texel(32, j)).abs())
+            .fold(0.0, f32::max);
+        assert!(seam < 2.0 * inner + 0.05, "seam {seam} inner {inner}");
+        // The top of the mip chain is the mean; trilinear at lod 0 = bilinear at texel centre.
+        assert!(t.sample_lod(3.0, 7.0, 100.0).abs() < 1e-4);
+        assert!((t.sample_lod(3.5, 7.5, 0.0) - t.texel(3, 7)).abs() < 1e-6);
+        assert!((t.sample_lod(-60.5, 7.5, -1.0) - t.texel(3, 7)).abs() < 1e-6);
+        // Level 1 at its texel centre is the 2×2 mean of level 0.
+        let m = 0.25 * (t.texel(2, 6) + t.texel(3, 6) + t.texel(2, 7) + t.texel(3, 7));
+        assert!((t.sample_lod(3.0, 7.0, 1.0) - m).abs() < 1e-6);
+        // Same seed, same texture; different seed, different texture.
+        assert_eq!(MipTexture::bake(64, 3, 5).texel(10, 10), t.texel(10, 10));
+        assert_ne!(MipTexture::bake(64, 3, 6).texel(10, 10), t.texel(10, 10));
+    }
+
+    #[test]
+    fn fast_log2_is_accurate() {
+        for k in 1..2000 {
+            let x = k as f32 * 0.0137;
+            assert!((fast_log2(x) - x.log2()).abs() < 0.01, "{x}");
+        }
+    }
+}

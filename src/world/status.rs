@@ -1,0 +1,80 @@
+//! Classification of a finished run (shared by the kinematic and robot worlds).
+
+use super::{ControlConfig, TickRecord};
+use serde::Serialize;
+use std::fmt;
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// The angle stayed below the threshold for the required iterations.
+    Converged,
+    /// The optical axis ended aligned with the translation backwards
+    /// (angle within the threshold of 180°, W < 0): the reversal of Fig. 8.
+    Reversed,
+    /// `a1 = a4 ≈ 0` while the rotation is not zero and the camera is not
+    /// aligned: fixation (Appendix 2).
+    Fixation,
+    /// The run ended on a degenerate observation (code inside).
+    Degenerate(String),
+    /// The camera came too close to the floor (robot world).
+    TooClose,
+    /// A joint reached its limit (robot world; joint index inside).
+    JointLimit(usize),
+    /// All iterations ran without any of the above.
+    MaxIterations,
+}
+
+impl RunStatus {
+    /// Whether the status counts as converged.
+    pub fn converged(&self) -> bool {
+        matches!(self, RunStatus::Converged)
+    }
+}
+
+impl fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunStatus::Converged => write!(f, "converged"),
+            RunStatus::Reversed => write!(f, "reversed"),
+            RunStatus::Fixation => write!(f, "fixation"),
+            RunStatus::Degenerate(c) => write!(f, "degenerate:{c}"),
+            RunStatus::TooClose => write!(f, "too_close"),
+            RunStatus::JointLimit(j) => write!(f, "joint_limit:{j}"),
+            RunStatus::MaxIterations => write!(f, "max_iterations"),
+        }
+    }
+}
+
+/// Classifies a finished run from its records and its final true angle.
+pub fn classify(records: &[TickRecord], final_angle_deg: f64, cfg: &ControlConfig) -> RunStatus {
+    let n = (cfg.converged_iterations as usize).max(1);
+    let thr = cfg.converged_deg;
+    if let Some(last) = records.last() {
+        if let Some(code) = last.degeneracy {
+            if final_angle_deg >= thr {
+                return RunStatus::Degenerate(code.to_string());
+            }
+        }
+    }
+    // The final angle plus the last n − 1 observed angles must be below the threshold.
+    let tail_ok = records.len() + 1 >= n
+        && final_angle_deg < thr
+        && records[records.len() + 1 - n..]
+            .iter()
+            .all(|r| r.angle_deg < thr);
+    if tail_ok {
+        return RunStatus::Converged;
+    }
+    if final_angle_deg > 180.0 - thr.max(5.0) {
+        return RunStatus::Reversed;
+    }
+    if let Some(last) = records.last() {
+        let rot = last.rotation.norm();
+        if last.affine.is_some() && rot > 1e-4 && last.task_norm() < 0.1 * rot {
+            return RunStatus::Fixation;
+        }
+    }
+    RunStatus::MaxIterations
+}

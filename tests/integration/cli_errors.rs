@@ -1,0 +1,230 @@
+//! The command line: success paths and every bad-input case (exit status 2,
+//! one clear message naming file, line and column, no backtrace).
+
+use crate::common::{dynservo, tmpdir};
+use std::path::Path;
+
+const GOOD: &str = r#"[scenario]
+name = "t"
+[law]
+name = "vel22"
+lambda = 0.1
+[kinematic]
+t0 = [2.0, 8.0, 2.0]
+"#;
+
+/// Writes `text` to `dir/name` and runs `dynservo validate` and `run` on it;
+/// both must fail with status 2 and a message containing `expect`.
+fn assert_bad(dir: &Path, name: &str, text: &str, expect: &[&str]) {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    for cmd in ["validate", "run"] {
+        let out = dynservo(&[cmd, p.to_str().unwrap()], dir);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd} {name}: {err}");
+        assert_eq!(err.lines().count(), 1, "one line expected: {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("backtrace"),
+            "{err}"
+        );
+        for e in expect {
+            assert!(err.contains(e), "{cmd} {name}: expected {e:?} in {err:?}");
+        }
+    }
+}
+
+fn with(line_from: &str, line_to: &str) -> String {
+    assert!(GOOD.contains(line_from));
+    GOOD.replace(line_from, line_to)
+}
+
+#[test]
+fn bad_scenarios_name_file_line_column_and_field() {
+    let d = tmpdir("bad");
+    assert_bad(
+        &d,
+        "law.toml",
+        &with("name = \"vel22\"", "name = \"vel23\""),
+        &["law.toml:4:8", "vel23"],
+    );
+    assert_bad(
+        &d,
+        "unknown.toml",
+        &with("lambda = 0.1", "lambda = 0.1\ngain = 2"),
+        &["unknown.toml:6:1", "gain"],
+    );
+    assert_bad(
+        &d,
+        "lambda.toml",
+        &with("lambda = 0.1", "lambda = 0.0"),
+        &["lambda.toml:5:10", "law.lambda"],
+    );
+    assert_bad(
+        &d,
+        "neg.toml",
+        &with("lambda = 0.1", "lambda = -2"),
+        &["neg.toml:5:10", "law.lambda"],
+    );
+    assert_bad(
+        &d,
+        "nan.toml",
+        &with("lambda = 0.1", "lambda = nan"),
+        &["nan.toml:5:10", "finite"],
+    );
+    assert_bad(
+        &d,
+        "inf.toml",
+        &with("[2.0, 8.0, 2.0]", "[2.0, inf, 2.0]"),
+        &["inf.toml:7:12", "kinematic.t0[1]"],
+    );
+    assert_bad(
+        &d,
+        "zero_t.toml",
+        &with("[2.0, 8.0, 2.0]", "[0.0, 0.0, 0.0]"),
+        &["zero_t.toml:7:6", "kinematic.t0", "zero"],
+    );
+    let it0 = format!("{GOOD}[control]\niterations = 0\n");
+    assert_bad(
+        &d,
+        "it0.toml",
+        &it0,
+        &["it0.toml:9:14", "control.iterations"],
+    );
+    let itbig = format!("{GOOD}[control]\niterations = 1000000000\n");
+    assert_bad(
+        &d,
+        "itbig.toml",
+        &itbig,
+        &["itbig.toml:9:14", "control.iterations"],
+    );
+    let itneg = format!("{GOOD}[control]\niterations = -3\n");
+    assert_bad(&d, "itneg.toml", &itneg, &["itneg.toml:9:14"]);
+    for (f, v) in [
+        ("fov0.toml", "0.0"),
+        ("fov180.toml", "180.0"),
+        ("fovneg.toml", "-5.0"),
+    ] {
+        let t = format!("{GOOD}[camera]\nfov_deg = {v}\n");
+        assert_bad(&d, f, &t, &[&format!("{f}:9:11"), "camera.fov_deg"]);
+    }
+    assert_bad(
+        &d,
+        "syntax.toml",
+        "[scenario\nname = 1\n",
+        &["syntax.toml:1:"],
+    );
+    assert_bad(
+        &d,
+        "missing_law.toml",
+        "[scenario]\nname = \"t\"\n",
+        &["missing_law.toml", "law"],
+    );
+}
+
+#[test]
+fn missing_file_and_unknown_name() {
+    let d = tmpdir("missing");
+    for cmd in ["run", "validate", "show"] {
+        let out = dynservo(&[cmd, "no/such/file.toml"], &d);
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("no/such/file.toml") && err.contains("cannot read"),
+            "{err}"
+        );
+    }
+    let out = dynservo(&["run", "paper-fig77"], &d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("built-in"));
+}
+
+#[test]
+fn unwritable_outputs_are_input_errors() {
+    let d = tmpdir("unwritable");
+    std::fs::write(d.join("afile"), "x").unwrap();
+    let bad = d.join("afile/sub/out.rrd");
+    for flag in ["--out", "--csv", "--json"] {
+        let out = dynservo(
+            &["run", "paper-fig10-vel22", flag, bad.to_str().unwrap()],
+            &d,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
+        assert!(err.contains("afile/sub"), "{err}");
+    }
+}
+
+#[test]
+fn run_by_name_from_any_directory() {
+    let d = tmpdir("anydir");
+    let out = dynservo(
+        &[
+            "run",
+            "paper-fig7-foe",
+            "--json",
+            "s.json",
+            "--csv",
+            "s.csv",
+        ],
+        &d,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let last = stdout.lines().last().unwrap();
+    assert!(
+        last.contains("final angle") && last.contains("paper-fig7-foe"),
+        "{last}"
+    );
+    assert!(d.join("recordings/paper-fig7-foe.rrd").exists());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+    for key in [
+        "scenario",
+        "law",
+        "iterations",
+        "final_angle_deg",
+        "converged",
+        "status",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key} in {json}");
+    }
+    assert_eq!(json["converged"], serde_json::Value::Bool(true));
+    let header = std::fs::read_to_string(d.join("s.csv")).unwrap();
+    assert!(header.starts_with("iteration,sim_time,U,V,W,A,B,task_error,angle_deg"));
+    // inspect reads the recording back
+    let out = dynservo(&["inspect", "recordings/paper-fig7-foe.rrd"], &d);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && s.contains("iterations: 100") && s.contains("plots/angle/deg"),
+        "{s}"
+    );
+}
+
+#[test]
+fn list_show_validate_help() {
+    let d = tmpdir("list");
+    let out = dynservo(&["list"], &d);
+    let s = String::from_utf8_lossy(&out.stdout);
+    for name in dynservo::scenario::builtin::names() {
+        assert!(s.contains(name), "{name} not listed");
+    }
+    let out = dynservo(&["show", "paper-fig9-vel20"], &d);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.contains("substeps = 500") && s.contains("converged_deg"),
+        "{s}"
+    );
+    // `show` output is itself a valid scenario.
+    std::fs::write(d.join("shown.toml"), s.as_bytes()).unwrap();
+    assert!(dynservo(&["validate", "shown.toml"], &d).status.success());
+    for sub in ["list", "run", "validate", "show", "inspect"] {
+        let out = dynservo(&[sub, "--help"], &d);
+        assert!(out.status.success(), "{sub} --help");
+    }
+    let out = dynservo(&["inspect", "shown.toml"], &d);
+    assert_eq!(out.status.code(), Some(2));
+}

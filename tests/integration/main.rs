@@ -1,0 +1,6 @@
+//! Integration tests of dynservo, in one test binary (rerun makes every
+//! extra binary expensive to link).
+
+mod cli_errors;
+mod common;
+mod kinematic_paper;
