@@ -41,7 +41,9 @@ pub enum Command {
 /// Arguments of `dynservo run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Built-in scenario name (see `dynservo list`) or path to a TOML file.
+    /// Built-in scenario name (see `dynservo list`) or path to a TOML file
+    /// (default: the built-in `paper-fig10-vel22`).
+    #[arg(default_value = crate::scenario::builtin::DEFAULT)]
     pub scenario: String,
     /// Recording to write (default `recordings/<scenario>.rrd`).
     #[arg(long, value_name = "FILE.rrd")]

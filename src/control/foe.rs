@@ -98,12 +98,9 @@ mod tests {
         let f = FocalPoint::new(0.4, -0.7);
         let l = interaction_matrix(f);
         let li = interaction_inverse(f);
-        for i in 0..2 {
-            for j in 0..2 {
-                let v: f64 = (0..2).map(|k| l[i][k] * li[k][j]).sum();
-                assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
-            }
-        }
+        let p = |i: usize, j: usize| l[i][0] * li[0][j] + l[i][1] * li[1][j];
+        assert!((p(0, 0) - 1.0).abs() < 1e-12 && (p(1, 1) - 1.0).abs() < 1e-12);
+        assert!(p(0, 1).abs() < 1e-12 && p(1, 0).abs() < 1e-12);
     }
 
     #[test]

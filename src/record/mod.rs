@@ -20,6 +20,7 @@
 
 pub mod inspect;
 mod layout;
+mod world3d;
 
 use crate::world::TickRecord;
 use rerun::RecordingStream;

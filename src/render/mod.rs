@@ -35,7 +35,7 @@ use crate::camera::{CameraError, Intrinsics, Pose};
 use crate::scene::rng::{mix, SplitMix64};
 use crate::scene::{Acquisition, MeshData, Scene, TextureSpec, BACKGROUND_ID, MOVING_BOX_ID};
 use clip::{CamVert, Plane, MAX_POLY};
-use raster::{Setup, Shading, TileBuf, RGSS4, TILE};
+use raster::{Setup, Shading, TileBuf, FULL_TILE, RGSS4, TILE};
 use std::fmt;
 use texture::{MipTexture, TEXELS_PER_FEATURE};
 
@@ -429,6 +429,7 @@ impl Renderer {
 
     fn bin(&mut self) {
         let tiles_x = self.k.width.div_ceil(TILE);
+        let (w, h) = (self.k.width, self.k.height);
         let nt = self.bin_count.len();
         self.bin_count.fill(0);
         let range = |s: &Setup| {
@@ -457,8 +458,17 @@ impl Renderer {
             let (x0, x1, y0, y1) = range(s);
             for ty in y0..=y1 {
                 for tx in x0..=x1 {
+                    let (px, py) = (tx * TILE, ty * TILE);
+                    let (qx, qy) = ((px + TILE).min(w), (py + TILE).min(h));
+                    let Some(full) =
+                        raster::classify(s, px as f64, py as f64, qx as f64, qy as f64)
+                    else {
+                        continue;
+                    };
                     let t = ty * tiles_x + tx;
-                    self.bin_items[(self.bin_start[t] + self.bin_count[t]) as usize] = i as u32;
+                    let flag = if full { FULL_TILE } else { 0 };
+                    self.bin_items[(self.bin_start[t] + self.bin_count[t]) as usize] =
+                        i as u32 | flag;
                     self.bin_count[t] += 1;
                 }
             }
@@ -466,53 +476,60 @@ impl Renderer {
     }
 
     fn raster_all(&mut self, frame: &mut Frame) {
+        if self.samples == 4 {
+            self.raster_all_s::<4>(&RGSS4, frame);
+        } else {
+            self.raster_all_s::<1>(&[[0.0, 0.0]], frame);
+        }
+    }
+
+    /// Rasterizes every tile with `S` samples per pixel at `offsets`.
+    fn raster_all_s<const S: usize>(&mut self, offsets: &[[f32; 2]; S], frame: &mut Frame) {
         let (w, h) = (self.k.width, self.k.height);
         let tiles_x = w.div_ceil(TILE);
         let sh = Shading {
             textures: &self.textures,
             lod_bias: self.lod_bias,
         };
-        let s = self.samples;
-        let inv = 1.0 / s as f32;
+        let inv = 1.0 / S as f32;
         for ty in 0..h.div_ceil(TILE) {
             for tx in 0..tiles_x {
                 let t = ty * tiles_x + tx;
                 let (x0, y0) = (tx * TILE, ty * TILE);
                 let (tw, th) = (TILE.min(w - x0), TILE.min(h - y0));
                 self.tile.clear(BACKGROUND_ID, BACKGROUND_GRAY);
-                for &i in
-                    &self.bin_items[self.bin_start[t] as usize..self.bin_start[t + 1] as usize]
-                {
+                let start = self.bin_start[t] as usize;
+                let items = &self.bin_items[start..start + self.bin_count[t] as usize];
+                let (x0, y0, tw, th) = (x0 as i32, y0 as i32, tw as i32, th as i32);
+                // Pass 1: coverage and depth of every sample; pass 2: shade
+                // each pixel once per triangle that owns one of its samples.
+                for &item in items {
+                    let (i, full) = (item & !FULL_TILE, item & FULL_TILE != 0);
                     let st = &self.setups[i as usize];
-                    if s == 4 {
-                        raster::raster_tile::<4>(
-                            st,
-                            x0 as i32,
-                            y0 as i32,
-                            tw as i32,
-                            th as i32,
-                            &RGSS4,
-                            &mut self.tile,
-                            &sh,
-                        );
-                    } else {
-                        raster::raster_tile::<1>(
-                            st,
-                            x0 as i32,
-                            y0 as i32,
-                            tw as i32,
-                            th as i32,
-                            &[[0.0, 0.0]],
-                            &mut self.tile,
-                            &sh,
-                        );
-                    }
+                    raster::cover_tile::<S>(st, i, x0, y0, tw, th, offsets, full, &mut self.tile);
                 }
+                for &item in items {
+                    let (i, full) = (item & !FULL_TILE, item & FULL_TILE != 0);
+                    let st = &self.setups[i as usize];
+                    raster::shade_tile::<S>(
+                        st,
+                        i,
+                        x0,
+                        y0,
+                        tw,
+                        th,
+                        offsets,
+                        full,
+                        &mut self.tile,
+                        &sh,
+                    );
+                }
+                let (x0, y0, tw, th) = (x0 as usize, y0 as usize, tw as usize, th as usize);
                 for j in 0..th {
                     let dst = (y0 + j) * w + x0;
                     for i in 0..tw {
                         let p = j * TILE + i;
-                        let sum: f32 = self.tile.scol[p * s..p * s + s].iter().sum();
+                        let sum: f32 = self.tile.scol[p * S..p * S + S].iter().sum();
                         frame.gray.data[dst + i] = sum * inv;
                         let q = self.tile.cq[p];
                         frame.depth.data[dst + i] = if q > 0.0 { 1.0 / q } else { 0.0 };

@@ -18,7 +18,7 @@
 //! `q = 1/z` (affine in screen space; larger = nearer).
 
 use super::clip::CamVert;
-use super::texture::{fast_log2, MipTexture};
+use super::texture::{fast_log2, MipTexture, LANES};
 
 /// Tile side in pixels.
 pub const TILE: usize = 32;
@@ -131,9 +131,14 @@ pub struct TileBuf {
     pub cid: Vec<u16>,
     /// Per-sample q.
     pub sq: Vec<f32>,
+    /// Per-sample index of the nearest setup ([`NO_TRI`] = none).
+    pub sid: Vec<u32>,
     /// Per-sample colour.
     pub scol: Vec<f32>,
 }
+
+/// Sample owner of an uncovered sample.
+pub const NO_TRI: u32 = u32::MAX;
 
 impl TileBuf {
     /// Buffers for `samples` colour samples per pixel.
@@ -142,6 +147,7 @@ impl TileBuf {
             cq: vec![0.0; TILE * TILE],
             cid: vec![0; TILE * TILE],
             sq: vec![0.0; TILE * TILE * samples],
+            sid: vec![NO_TRI; TILE * TILE * samples],
             scol: vec![0.0; TILE * TILE * samples],
         }
     }
@@ -151,6 +157,7 @@ impl TileBuf {
         self.cq.fill(0.0);
         self.cid.fill(bg_id);
         self.sq.fill(0.0);
+        self.sid.fill(NO_TRI);
         self.scol.fill(bg_gray);
     }
 }
@@ -163,89 +170,374 @@ pub struct Shading<'a> {
     pub lod_bias: f32,
 }
 
-/// Rasterizes triangle `t` into the tile at pixel origin `(tx, ty)` of size
-/// `tw × th`, with `S` colour samples at `offsets`.
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-pub fn raster_tile<const S: usize>(
-    t: &Setup,
-    tx: i32,
-    ty: i32,
-    tw: i32,
-    th: i32,
-    offsets: &[[f32; 2]; S],
-    buf: &mut TileBuf,
-    sh: &Shading,
-) {
-    let (txf, tyf) = (tx as f64, ty as f64);
-    // Tile-local edge functions (sign-symmetric: shared edges stay exact).
-    let mut ea = [0f32; 3];
-    let mut eb = [0f32; 3];
-    let mut ec = [0f32; 3];
-    let mut margin = [0f32; 3];
-    let mut d = [[0f32; S]; 3];
-    for e in 0..3 {
-        let [a, b, c] = t.edge[e];
-        ea[e] = a as f32;
-        eb[e] = b as f32;
-        ec[e] = (a * txf + b * tyf + c) as f32;
+/// Bin-item flag: the triangle covers the whole tile (see [`classify`]).
+pub const FULL_TILE: u32 = 1 << 31;
+
+/// How triangle `t` meets the pixel rectangle `[x0, x1) × [y0, y1)`:
+/// `None` when no pixel centre or sample of it can be inside, `Some(true)`
+/// when every pixel centre and sample is inside (with a margin of 1/8 pixel
+/// times the edge's gradient, far above the rounding of the tile-local
+/// edge functions), `Some(false)` otherwise.
+pub fn classify(t: &Setup, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<bool> {
+    let mut full = true;
+    for [a, b, c] in t.edge {
+        let (xmax, xmin) = if a >= 0.0 { (x1, x0) } else { (x0, x1) };
+        let (ymax, ymin) = if b >= 0.0 { (y1, y0) } else { (y0, y1) };
+        if a * xmax + b * ymax + c < 0.0 {
+            return None;
+        }
+        full &= a * xmin + b * ymin + c > 0.0;
+    }
+    Some(full)
+}
+
+/// `floor(x)` for |x| < 2³¹ without a libm call.
+#[inline(always)]
+fn floorf(x: f32) -> f32 {
+    let i = x as i32 as f32;
+    if x < i {
+        i - 1.0
+    } else {
+        i
+    }
+}
+
+/// `ceil(x)` for |x| < 2³¹ without a libm call.
+#[inline(always)]
+fn ceilf(x: f32) -> f32 {
+    -floorf(-x)
+}
+
+/// One triangle's tile-local edge functions, sample offsets and attribute
+/// planes (shared by the coverage and the shading pass).
+struct Local<const S: usize> {
+    ea: [f32; 3],
+    eb: [f32; 3],
+    ec: [f32; 3],
+    margin: [f32; 3],
+    d: [[f32; S]; 3],
+    pq: [f32; 3],
+    pu: [f32; 3],
+    pv: [f32; 3],
+    ps: [f32; 3],
+    dq: [f32; S],
+    x_lo: i32,
+    x_hi: i32,
+    y_lo: i32,
+    y_hi: i32,
+}
+
+/// The part of a row a triangle may touch.
+struct Row {
+    lo: i32,
+    hi: i32,
+    r: [f32; 3],
+    yl: f32,
+}
+
+impl<const S: usize> Local<S> {
+    #[allow(clippy::needless_range_loop)]
+    #[inline(always)]
+    fn new(t: &Setup, tx: i32, ty: i32, tw: i32, th: i32, offsets: &[[f32; 2]; S]) -> Self {
+        let (txf, tyf) = (tx as f64, ty as f64);
+        // Tile-local edge functions (sign-symmetric: shared edges stay exact).
+        let mut ea = [0f32; 3];
+        let mut eb = [0f32; 3];
+        let mut ec = [0f32; 3];
+        let mut margin = [0f32; 3];
+        let mut d = [[0f32; S]; 3];
+        for e in 0..3 {
+            let [a, b, c] = t.edge[e];
+            ea[e] = a as f32;
+            eb[e] = b as f32;
+            ec[e] = (a * txf + b * tyf + c) as f32;
+            for k in 0..S {
+                d[e][k] = ea[e] * offsets[k][0] + eb[e] * offsets[k][1];
+                margin[e] = margin[e].max(-d[e][k]);
+            }
+        }
+        let local = |p: &[f64; 3]| -> [f32; 3] {
+            [
+                (p[0] + p[1] * txf + p[2] * tyf) as f32,
+                p[1] as f32,
+                p[2] as f32,
+            ]
+        };
+        let pq = local(&t.plane[0]);
+        let mut dq = [0f32; S];
         for k in 0..S {
-            d[e][k] = ea[e] * offsets[k][0] + eb[e] * offsets[k][1];
-            margin[e] = margin[e].max(-d[e][k]);
+            dq[k] = pq[1] * offsets[k][0] + pq[2] * offsets[k][1];
+        }
+        Local {
+            ea,
+            eb,
+            ec,
+            margin,
+            d,
+            pq,
+            pu: local(&t.plane[1]),
+            pv: local(&t.plane[2]),
+            ps: local(&t.plane[3]),
+            dq,
+            x_lo: (t.bbox[0] - tx).max(0),
+            x_hi: (t.bbox[2] - tx).min(tw),
+            y_lo: (t.bbox[1] - ty).max(0),
+            y_hi: (t.bbox[3] - ty).min(th),
         }
     }
-    let local = |p: &[f64; 3]| -> [f32; 3] {
-        [
-            (p[0] + p[1] * txf + p[2] * tyf) as f32,
-            p[1] as f32,
-            p[2] as f32,
-        ]
-    };
-    let pq = local(&t.plane[0]);
-    let pu = local(&t.plane[1]);
-    let pv = local(&t.plane[2]);
-    let ps = local(&t.plane[3]);
-    let mut dq = [0f32; S];
-    for k in 0..S {
-        dq[k] = pq[1] * offsets[k][0] + pq[2] * offsets[k][1];
-    }
-    let tex = &sh.textures[t.tex as usize];
-    let contrast = t.contrast;
-    let lod_bias = sh.lod_bias;
-    let x_lo = (t.bbox[0] - tx).max(0);
-    let x_hi = (t.bbox[2] - tx).min(tw);
-    let y_lo = (t.bbox[1] - ty).max(0);
-    let y_hi = (t.bbox[3] - ty).min(th);
-    let TileBuf { cq, cid, sq, scol } = buf;
-    let (cq, cid, sq, scol) = (&mut cq[..], &mut cid[..], &mut sq[..], &mut scol[..]);
-    let id = t.id;
-    for j in y_lo..y_hi {
+
+    /// Conservative span of pixel centres of row `j` where any sample may be inside.
+    #[inline(always)]
+    fn row(&self, j: i32) -> Option<Row> {
+        let (ea, eb, ec) = (&self.ea, &self.eb, &self.ec);
         let yl = j as f32 + 0.5;
         let r = [eb[0] * yl + ec[0], eb[1] * yl + ec[1], eb[2] * yl + ec[2]];
-        // Conservative span of pixel centres where any sample may be inside.
-        let mut lo = x_lo as f32;
-        let mut hi = x_hi as f32 - 1.0;
+        let mut lo = self.x_lo as f32;
+        let mut hi = self.x_hi as f32 - 1.0;
         for e in 0..3 {
-            let lim = -margin[e] - 1e-3 - r[e];
+            let lim = -self.margin[e] - 1e-3 - r[e];
             if ea[e] > 0.0 {
-                lo = lo.max((lim / ea[e] - 0.5).floor() - 1.0);
+                lo = lo.max(floorf(lim / ea[e] - 0.5) - 1.0);
             } else if ea[e] < 0.0 {
-                hi = hi.min((lim / ea[e] - 0.5).ceil() + 1.0);
+                hi = hi.min(ceilf(lim / ea[e] - 0.5) + 1.0);
             } else if lim > 0.0 {
                 hi = -1.0;
             }
         }
         if hi < lo {
-            continue;
+            return None;
         }
-        let (lo, hi) = (lo.max(x_lo as f32) as i32, hi.min(x_hi as f32 - 1.0) as i32);
+        Some(Row {
+            lo: lo.max(self.x_lo as f32) as i32,
+            hi: hi.min(self.x_hi as f32 - 1.0) as i32,
+            r,
+            yl,
+        })
+    }
+
+    /// The whole row `j` (the triangle covers the tile).
+    #[inline(always)]
+    fn full_row(&self, j: i32) -> Row {
+        let yl = j as f32 + 0.5;
+        let (eb, ec) = (&self.eb, &self.ec);
+        Row {
+            lo: self.x_lo,
+            hi: self.x_hi - 1,
+            r: [eb[0] * yl + ec[0], eb[1] * yl + ec[1], eb[2] * yl + ec[2]],
+            yl,
+        }
+    }
+
+    /// Exact tests at pixel centre `xl` of a row: (centre inside, sample mask).
+    #[inline(always)]
+    fn test(&self, r: &[f32; 3], xl: f32) -> (bool, u32) {
+        let e0 = self.ea[0] * xl + r[0];
+        let e1 = self.ea[1] * xl + r[1];
+        let e2 = self.ea[2] * xl + r[2];
+        let centre = (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0);
+        let mut mask = 0u32;
+        for k in 0..S {
+            let pass = (e0 + self.d[0][k] >= 0.0)
+                & (e1 + self.d[1][k] >= 0.0)
+                & (e2 + self.d[2][k] >= 0.0);
+            mask |= (pass as u32) << k;
+        }
+        (centre, mask)
+    }
+
+    /// Whether the centre and every sample of pixel `i` are inside (exact tests).
+    #[inline(always)]
+    fn full(&self, r: &[f32; 3], i: i32) -> bool {
+        let (c, m) = self.test(r, i as f32 + 0.5);
+        c & (m == (1u32 << S) - 1)
+    }
+
+    /// The pixels `[a, b)` of the span `row` whose centre and samples are all
+    /// inside. The analytic estimate is shrunk by one pixel and checked with
+    /// the exact tests at both ends; the tests are monotone along a row
+    /// (`a x + r` rounds monotonically in `x`), so the whole range passes them.
+    #[inline(always)]
+    fn interior(&self, row: &Row) -> (i32, i32) {
+        let mut a = row.lo as f32;
+        let mut b = row.hi as f32;
+        for e in 0..3 {
+            let lim = self.margin[e] - row.r[e];
+            let ea = self.ea[e];
+            if ea > 0.0 {
+                a = a.max(ceilf(lim / ea - 0.5) + 1.0);
+            } else if ea < 0.0 {
+                b = b.min(floorf(lim / ea - 0.5) - 1.0);
+            } else if lim > 0.0 {
+                b = -1.0;
+            }
+        }
+        if b < a {
+            return (row.hi + 1, row.hi + 1);
+        }
+        let (mut a, mut b) = (a as i32, b as i32);
+        while a <= b && !self.full(&row.r, a) {
+            a += 1;
+        }
+        while a <= b && !self.full(&row.r, b) {
+            b -= 1;
+        }
+        if a > b {
+            (row.hi + 1, row.hi + 1)
+        } else {
+            (a, b + 1)
+        }
+    }
+}
+
+/// Coverage pass: depth-tests triangle `t` (setup number `index`) into the
+/// tile at pixel origin `(tx, ty)` of size `tw × th`: the centre depth and
+/// id, and the `S` samples' depth and owner. Pixels whose centre and samples
+/// are all inside skip the edge tests.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[inline(never)]
+pub fn cover_tile<const S: usize>(
+    t: &Setup,
+    index: u32,
+    tx: i32,
+    ty: i32,
+    tw: i32,
+    th: i32,
+    offsets: &[[f32; 2]; S],
+    full: bool,
+    buf: &mut TileBuf,
+) {
+    let l = Local::<S>::new(t, tx, ty, tw, th, offsets);
+    let TileBuf {
+        cq, cid, sq, sid, ..
+    } = buf;
+    let (cq, cid, sq, sid) = (&mut cq[..], &mut cid[..], &mut sq[..], &mut sid[..]);
+    let id = t.id;
+    let (pq, dq) = (l.pq, l.dq);
+    for j in l.y_lo..l.y_hi {
+        let row = if full {
+            l.full_row(j)
+        } else {
+            let Some(row) = l.row(j) else {
+                continue;
+            };
+            row
+        };
+        let q_row = pq[0] + pq[2] * row.yl;
+        let rowp = j as usize * TILE;
+        let (a, b) = if full {
+            (row.lo, row.hi + 1)
+        } else {
+            l.interior(&row)
+        };
+        let mut edge_px = |i: i32| {
+            let xl = i as f32 + 0.5;
+            let (centre, mask) = l.test(&row.r, xl);
+            let qc = pq[1] * xl + q_row;
+            let p = rowp + i as usize;
+            if centre & (qc > cq[p]) {
+                cq[p] = qc;
+                cid[p] = id;
+            }
+            let sb = p * S;
+            for k in 0..S {
+                let qk = qc + dq[k];
+                if (mask >> k) & 1 != 0 && qk > sq[sb + k] {
+                    sq[sb + k] = qk;
+                    sid[sb + k] = index;
+                }
+            }
+        };
+        for i in row.lo..a {
+            edge_px(i);
+        }
+        for i in b..=row.hi {
+            edge_px(i);
+        }
+        for i in a..b {
+            let xl = i as f32 + 0.5;
+            let qc = pq[1] * xl + q_row;
+            let p = rowp + i as usize;
+            if qc > cq[p] {
+                cq[p] = qc;
+                cid[p] = id;
+            }
+            let sb = p * S;
+            let sqp = &mut sq[sb..sb + S];
+            let sip = &mut sid[sb..sb + S];
+            for k in 0..S {
+                let qk = qc + dq[k];
+                let pass = qk > sqp[k];
+                sqp[k] = if pass { qk } else { sqp[k] };
+                sip[k] = if pass { index } else { sip[k] };
+            }
+        }
+    }
+}
+
+/// Shading pass: shades triangle `t` (setup number `index`) once per pixel
+/// of the tile where it owns a sample, at the pixel centre
+/// (perspective-correct texture coordinates, trilinear mip level per row),
+/// and writes the colour to its samples.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[inline(never)]
+pub fn shade_tile<const S: usize>(
+    t: &Setup,
+    index: u32,
+    tx: i32,
+    ty: i32,
+    tw: i32,
+    th: i32,
+    offsets: &[[f32; 2]; S],
+    full: bool,
+    buf: &mut TileBuf,
+    sh: &Shading,
+) {
+    let l = Local::<S>::new(t, tx, ty, tw, th, offsets);
+    let (pq, pu, pv, ps) = (l.pq, l.pu, l.pv, l.ps);
+    let tex = &sh.textures[t.tex as usize];
+    let contrast = t.contrast;
+    let lod_bias = sh.lod_bias;
+    let TileBuf { sid, scol, .. } = buf;
+    let (sid, scol) = (&sid[..], &mut scol[..]);
+    for j in l.y_lo..l.y_hi {
+        let Row { lo, hi, yl, .. } = if full {
+            l.full_row(j)
+        } else {
+            let Some(row) = l.row(j) else {
+                continue;
+            };
+            row
+        };
         let q_row = pq[0] + pq[2] * yl;
         let u_row = pu[0] + pu[2] * yl;
         let v_row = pv[0] + pv[2] * yl;
         let s_row = ps[0] + ps[2] * yl;
+        let rowp = j as usize * TILE;
+        let owned = |i: i32| {
+            let sb = (rowp + i as usize) * S;
+            let mut m = 0u32;
+            for k in 0..S {
+                m |= ((sid[sb + k] == index) as u32) << k;
+            }
+            m
+        };
+        // Skip rows where the triangle is hidden everywhere.
+        let (span_lo, span_hi) = (lo, hi);
+        let (mut lo, mut hi) = (lo, hi);
+        while lo <= hi && owned(lo) == 0 {
+            lo += 1;
+        }
+        while lo <= hi && owned(hi) == 0 {
+            hi -= 1;
+        }
+        if lo > hi {
+            continue;
+        }
         // Mip level from the exact texture-coordinate derivatives at the
         // middle of the span (the footprint varies little along one tile row).
+        let (slo, shi) = (span_lo, span_hi);
         let lv = {
-            let xl = (lo + hi) as f32 * 0.5 + 0.5;
+            let xl = (slo + shi) as f32 * 0.5 + 0.5;
             let wz = 1.0 / (pq[1] * xl + q_row).max(1e-6);
             let u = (pu[1] * xl + u_row) * wz;
             let v = (pv[1] * xl + v_row) * wz;
@@ -256,43 +548,42 @@ pub fn raster_tile<const S: usize>(
             let rho2 = (dudx * dudx + dvdx * dvdx).max(dudy * dudy + dvdy * dvdy);
             tex.levels(0.5 * fast_log2(rho2.max(1e-12)) + lod_bias)
         };
-        let row = j as usize * TILE;
-        for i in lo..=hi {
-            let xl = i as f32 + 0.5;
-            let e0 = ea[0] * xl + r[0];
-            let e1 = ea[1] * xl + r[1];
-            let e2 = ea[2] * xl + r[2];
-            let qc = pq[1] * xl + q_row;
-            let p = row + i as usize;
-            if (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0) & (qc > cq[p]) {
-                cq[p] = qc;
-                cid[p] = id;
+        // Shade the span in groups of LANES pixels (vectorised arithmetic).
+        let mut i0 = lo;
+        while i0 <= hi {
+            let n = ((hi - i0 + 1) as usize).min(LANES);
+            let mut masks = [0u32; LANES];
+            for (k, m) in masks.iter_mut().enumerate().take(n) {
+                *m = owned(i0 + k as i32);
             }
-            let mut mask = 0u32;
-            let sb = p * S;
-            let sqp = &mut sq[sb..sb + S];
-            for k in 0..S {
-                let qk = qc + dq[k];
-                let pass = (e0 + d[0][k] >= 0.0)
-                    & (e1 + d[1][k] >= 0.0)
-                    & (e2 + d[2][k] >= 0.0)
-                    & (qk > sqp[k]);
-                sqp[k] = if pass { qk } else { sqp[k] };
-                mask |= (pass as u32) << k;
-            }
-            if mask == 0 {
+            if masks.iter().all(|&m| m == 0) {
+                i0 += LANES as i32;
                 continue;
             }
-            // Perspective-correct attributes at the pixel centre.
-            let wz = 1.0 / qc.max(1e-6);
-            let u = (pu[1] * xl + u_row) * wz;
-            let v = (pv[1] * xl + v_row) * wz;
-            let s = (ps[1] * xl + s_row) * wz;
-            let col = s * (1.0 + contrast * tex.sample(&lv, u, v));
-            let cp = &mut scol[sb..sb + S];
-            for k in 0..S {
-                cp[k] = if mask & (1 << k) != 0 { col } else { cp[k] };
+            let mut u = [0f32; LANES];
+            let mut v = [0f32; LANES];
+            let mut s = [0f32; LANES];
+            for k in 0..LANES {
+                let xl = (i0 + k as i32) as f32 + 0.5;
+                let qc = pq[1] * xl + q_row;
+                // Perspective-correct attributes at the pixel centre.
+                let wz = 1.0 / qc.max(1e-6);
+                u[k] = (pu[1] * xl + u_row) * wz;
+                v[k] = (pv[1] * xl + v_row) * wz;
+                s[k] = (ps[1] * xl + s_row) * wz;
             }
+            let n_tex = tex.sample_lanes(&lv, &u, &v);
+            for k in 0..n {
+                let col = s[k] * (1.0 + contrast * n_tex[k]);
+                let sb = (rowp + i0 as usize + k) * S;
+                let cp = &mut scol[sb..sb + S];
+                for (q, c) in cp.iter_mut().enumerate() {
+                    if masks[k] & (1 << q) != 0 {
+                        *c = col;
+                    }
+                }
+            }
+            i0 += LANES as i32;
         }
     }
 }

@@ -455,3 +455,68 @@ fn dump_default_frame() {
         .unwrap();
     }
 }
+
+#[test]
+#[ignore]
+fn tmp_dump_raw() {
+    let scene = Scene::from_config(&SceneConfig::default()).unwrap();
+    let cam = crate::scene::default_camera_pose();
+    let tag = std::env::var("DUMP_TAG").unwrap_or("x".into());
+    for (w, h) in [(182usize, 128usize), (640, 480)] {
+        let k = Intrinsics::from_hfov(w, h, 35f64.to_radians()).unwrap();
+        let mut r = Renderer::new(k, &scene).unwrap();
+        let mut f = Frame::new(&k);
+        let mut out = Vec::new();
+        for n in 0..3 {
+            let b = scene.moving_box.unwrap().start_pose;
+            let p = Pose {
+                translation: b.translation + DVec3::new(0.0, 0.01 * n as f64, 0.0),
+                ..b
+            };
+            r.render(&cam, Some(&p), &mut f).unwrap();
+            for v in &f.gray.data {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            for v in &f.depth.data {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            for v in &f.ids {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        std::fs::write(format!("/tmp/renderperf_{tag}_{w}.bin"), out).unwrap();
+    }
+}
+
+#[test]
+#[ignore]
+fn tmp_bench_cpu() {
+    let cpu_ns = || -> f64 {
+        let s = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap();
+        s.split_whitespace().next().unwrap().parse::<f64>().unwrap()
+    };
+    let scene = Scene::from_config(&SceneConfig::default()).unwrap();
+    let cam = crate::scene::default_camera_pose();
+    for (w, h, n) in [(182usize, 128usize, 2000), (640, 480, 200)] {
+        let k = Intrinsics::from_hfov(w, h, 35f64.to_radians()).unwrap();
+        let mut r = Renderer::new(k, &scene).unwrap();
+        let mut f = Frame::new(&k);
+        let b = scene.moving_box.unwrap().start_pose;
+        for _ in 0..10 {
+            r.render(&cam, Some(&b), &mut f).unwrap();
+        }
+        let mut best = f64::MAX;
+        for _rep in 0..5 {
+            let t0 = cpu_ns();
+            for i in 0..n {
+                let p = Pose {
+                    translation: b.translation + DVec3::new(0.0, 0.0005 * i as f64, 0.0),
+                    ..b
+                };
+                r.render(&cam, Some(&p), &mut f).unwrap();
+            }
+            best = best.min((cpu_ns() - t0) * 1e-6 / n as f64);
+        }
+        println!("CPU {w}x{h}: {best:.4} ms/frame (best of 5)");
+    }
+}

@@ -14,6 +14,9 @@
 
 use crate::scene::rng::mix;
 
+/// Points per call of [`MipTexture::sample_lanes`].
+pub const LANES: usize = 8;
+
 /// Level-0 texels per finest-feature length.
 pub const TEXELS_PER_FEATURE: f64 = 4.0;
 
@@ -177,6 +180,62 @@ impl MipTexture {
         }
         let b = self.bilinear(&lv.b, u, v);
         a + (b - a) * lv.f
+    }
+
+    /// Bilinear samples of one level at [`LANES`] points (the coordinate
+    /// arithmetic vectorises; identical results to [`MipTexture::sample`]'s
+    /// per-point bilinear lookup).
+    #[inline(always)]
+    fn bilinear_lanes(&self, lv: &Level, u: &[f32; LANES], v: &[f32; LANES]) -> [f32; LANES] {
+        let side2 = 1usize << (2 * lv.shift);
+        let d = &self.data[lv.offset..lv.offset + side2];
+        let m = (side2 - 1) as u32;
+        let mut idx = [[0u32; 4]; LANES];
+        let mut tx = [0f32; LANES];
+        let mut ty = [0f32; LANES];
+        for k in 0..LANES {
+            let x = u[k] * lv.scale - 0.5;
+            let y = v[k] * lv.scale - 0.5;
+            let (ix, fx) = floor_frac(x);
+            let (iy, fy) = floor_frac(y);
+            tx[k] = fx;
+            ty[k] = fy;
+            let x0 = (ix & lv.mask) as u32;
+            let y0 = (iy & lv.mask) as u32;
+            let x1 = ((ix + 1) & lv.mask) as u32;
+            let y1 = ((iy + 1) & lv.mask) as u32;
+            let (r0, r1) = (y0 << lv.shift, y1 << lv.shift);
+            idx[k] = [(r0 + x0) & m, (r0 + x1) & m, (r1 + x0) & m, (r1 + x1) & m];
+        }
+        let mut t = [[0f32; 4]; LANES];
+        for k in 0..LANES {
+            // Indices are masked into the level: the checks never fail.
+            t[k] = idx[k].map(|i| d[i as usize]);
+        }
+        let mut out = [0f32; LANES];
+        for k in 0..LANES {
+            let [a, b, c, e] = t[k];
+            let top = a + (b - a) * tx[k];
+            let bot = c + (e - c) * tx[k];
+            out[k] = top + (bot - top) * ty[k];
+        }
+        out
+    }
+
+    /// Trilinear samples at [`LANES`] points (same results as
+    /// [`MipTexture::sample`] point by point).
+    #[inline(always)]
+    pub fn sample_lanes(&self, lv: &Levels, u: &[f32; LANES], v: &[f32; LANES]) -> [f32; LANES] {
+        let a = self.bilinear_lanes(&lv.a, u, v);
+        if lv.f == 0.0 {
+            return a;
+        }
+        let b = self.bilinear_lanes(&lv.b, u, v);
+        let mut out = [0f32; LANES];
+        for k in 0..LANES {
+            out[k] = a[k] + (b[k] - a[k]) * lv.f;
+        }
+        out
     }
 
     /// Trilinear sample with level of detail `lod`.

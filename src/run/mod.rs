@@ -6,10 +6,12 @@
 
 pub mod csv;
 
+use crate::camera::Intrinsics;
 use crate::control::Law;
 use crate::record::{RecordError, Recorder};
 use crate::scenario::{InputError, LoadedScenario, WorldKind};
 use crate::world::kinematic::KinematicWorld;
+use crate::world::robot::{RobotExperiment, RobotSetup, SetupError};
 use crate::world::TickRecord;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -160,10 +162,14 @@ pub fn run_scenario(
             )
         }
         WorldKind::Robot => {
-            return Err(RunError::Input(InputError::plain(
-                loaded.source.clone(),
-                "field `scenario.world`: the robot world is not available in this build",
-            )))
+            let run = run_robot(loaded, camera, &law, &recorder)?;
+            (
+                run.records,
+                run.final_translation,
+                run.final_angle_deg,
+                run.status,
+                run.extra,
+            )
         }
     };
     recorder.set_time(records.len() as u32, records.len() as f64);
@@ -190,6 +196,79 @@ pub fn run_scenario(
         .map_err(|e| RunError::Failed(e.to_string()))?;
     write_outputs(&records, &summary, opts)?;
     Ok(summary)
+}
+
+/// What the robot world hands back to [`run_scenario`].
+struct RobotOutcome {
+    records: Vec<TickRecord>,
+    final_translation: [f64; 3],
+    final_angle_deg: f64,
+    status: crate::world::RunStatus,
+    extra: BTreeMap<String, serde_json::Value>,
+}
+
+/// Maps a robot-world setup error to an input error located in the scenario
+/// (config fields) or in the URDF (its own file and position).
+pub fn setup_error(loaded: &LoadedScenario, e: SetupError) -> InputError {
+    match e {
+        SetupError::Field(f) => InputError::from_field(&loaded.source, &loaded.text, &f),
+        SetupError::Robot(r) => match r.as_field_error() {
+            Some(f) => InputError::from_field(&loaded.source, &loaded.text, &f.in_section("robot")),
+            None => InputError::plain(loaded.scenario.robot.urdf.clone(), r.to_string()),
+        },
+    }
+}
+
+/// Builds the robot experiment of a loaded scenario.
+pub fn robot_experiment(
+    loaded: &LoadedScenario,
+    camera: Intrinsics,
+) -> Result<RobotExperiment, InputError> {
+    let sc = &loaded.scenario;
+    let setup = RobotSetup {
+        robot: &sc.robot,
+        scene: &sc.scene,
+        estimator: &sc.estimator,
+        run: &sc.robot_loop,
+        control: &sc.control,
+        camera,
+        base_dir: &loaded.base_dir,
+    };
+    RobotExperiment::new(&setup).map_err(|e| setup_error(loaded, e))
+}
+
+fn run_robot(
+    loaded: &LoadedScenario,
+    camera: Intrinsics,
+    law: &Law,
+    recorder: &Recorder,
+) -> Result<RobotOutcome, RunError> {
+    let mut exp = robot_experiment(loaded, camera)?;
+    exp.log_static(recorder);
+    let run = exp
+        .run(law, Some(recorder), |_, _| {})
+        .map_err(|e| RunError::Failed(format!("robot run failed: {e}")))?;
+    let mut extra = BTreeMap::new();
+    extra.insert(
+        "max_twist_error_linear".into(),
+        serde_json::json!(run.max_linear_tracking_error),
+    );
+    extra.insert(
+        "max_twist_error_angular".into(),
+        serde_json::json!(run.max_angular_tracking_error),
+    );
+    extra.insert(
+        "min_camera_height".into(),
+        serde_json::json!(run.min_camera_height),
+    );
+    extra.insert("final_joints".into(), serde_json::json!(run.final_joints));
+    Ok(RobotOutcome {
+        records: run.records,
+        final_translation: run.final_translation,
+        final_angle_deg: run.final_angle_deg,
+        status: run.status,
+        extra,
+    })
 }
 
 fn write_outputs(

@@ -143,7 +143,7 @@ fn split_indices(segment: &str) -> (&str, Vec<usize>) {
         None => (segment, Vec::new()),
         Some(i) => {
             let idx = segment[i..]
-                .split(|c| c == '[' || c == ']')
+                .split(['[', ']'])
                 .filter(|s| !s.is_empty())
                 .filter_map(|s| s.parse().ok())
                 .collect();

@@ -17,7 +17,11 @@ pub use sections::{CameraConfig, Meta, WorldKind};
 
 use crate::control::LawConfig;
 use crate::error::FieldError;
+use crate::motion::EstimatorConfig;
+use crate::robot::RobotConfig;
+use crate::scene::SceneConfig;
 use crate::world::kinematic::KinematicConfig;
+use crate::world::robot::RobotLoopConfig;
 use crate::world::ControlConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -39,6 +43,18 @@ pub struct Scenario {
     /// `[kinematic]`: the §6.1 world (used when `world = "kinematic"`).
     #[serde(default)]
     pub kinematic: KinematicConfig,
+    /// `[robot_loop]`: translation and timing of the robot world.
+    #[serde(default)]
+    pub robot_loop: RobotLoopConfig,
+    /// `[robot]`: the arm (URDF, start pose, drive).
+    #[serde(default)]
+    pub robot: RobotConfig,
+    /// `[scene]`: floor, clutter and the pulled box.
+    #[serde(default)]
+    pub scene: SceneConfig,
+    /// `[estimator]`: how the FOE or the affine parameters are measured.
+    #[serde(default)]
+    pub estimator: EstimatorConfig,
 }
 
 impl Scenario {

@@ -2,13 +2,14 @@
 //!
 //! - [`kinematic`]: the report's discrete-time simulation of §6.1 (exact
 //!   observations from Eq. 13 / the FOE, Eq. 14 integrated in sub-steps).
-//! - The robot world of §6.2 lives in `robot_loop` (rendered images,
-//!   estimators, a physically simulated arm).
+//! - [`robot`]: the robot experiment of §6.2 (rendered images, estimators,
+//!   a physically simulated arm).
 //!
 //! Both share the loop-level configuration ([`ControlConfig`]), the per-tick
 //! record ([`TickRecord`]) and the final classification ([`RunStatus`]).
 
 pub mod kinematic;
+pub mod robot;
 mod status;
 
 pub use status::{classify, RunStatus};

@@ -70,9 +70,16 @@ pub fn classify(records: &[TickRecord], final_angle_deg: f64, cfg: &ControlConfi
     if final_angle_deg > 180.0 - thr.max(5.0) {
         return RunStatus::Reversed;
     }
+    // Fixation (Appendix 2): a1 = a4 ≈ 0 while a sustained rotation cancels
+    // the lateral translation, A ≈ V/Z0, B ≈ −U/Z0, i.e. |Ω| ≈ tan(angle)/τc.
     if let Some(last) = records.last() {
         let rot = last.rotation.norm();
-        if last.affine.is_some() && rot > 1e-4 && last.task_norm() < 0.1 * rot {
+        let lateral = final_angle_deg.to_radians().tan().abs() * last.inv_tau.unwrap_or(0.0).abs();
+        if last.affine.is_some()
+            && rot > 1e-9
+            && last.task_norm() < 0.1 * rot
+            && rot > 0.5 * lateral
+        {
             return RunStatus::Fixation;
         }
     }

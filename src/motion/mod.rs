@@ -1,0 +1,386 @@
+//! Image motion: dynamic image parameters from frame pairs (§4.1, §5.3, §6.2).
+//!
+//! The pipeline for one pair of gray frames, each stage a public function so
+//! that it can be timed on its own:
+//!
+//! 1. [`smooth::smooth_into`] — the report's separable 5-tap Gaussian (§6.2);
+//! 2. [`derivatives::compute_derivatives`] — `Ix, Iy, It` averaged over an
+//!    `n × n × 2` cell spanning both frames (Horn; the report's 4 × 4 × 2);
+//! 3. [`normal_flow`] — `V_n = −It ∇I/|∇I|²` and arrows for drawing;
+//! 4. [`foe::foe_sign_count`] — the sign-count FOE of §4.1 (signs derived for
+//!    our frame, x right, y down);
+//! 5. [`affine::affine_ls`] — plain least squares of §5.3 on the model of
+//!    Eq. 11 centred on the principal point;
+//! 6. [`robust::RobustEstimator`] — coarse-to-fine, warped, IRLS with Tukey's
+//!    biweight (Odobez–Bouthemy, ref. [30]).
+//!
+//! [`Estimator`] chains them behind one interface and hands the control laws
+//! an [`Observation`] (or a typed [`Degeneracy`]); all its buffers are reused,
+//! so no allocation happens per pair once the first pair has been processed.
+//! Rates are displacements per frame divided by the frame interval, i.e.
+//! focal units per unit time. [`synth`] makes test pairs with known motion,
+//! [`io`] reads PNG/PGM frames and [`report`] serves `dynservo estimate`.
+
+pub mod affine;
+pub mod derivatives;
+pub mod foe;
+pub mod io;
+pub mod normal_flow;
+pub mod pyramid;
+pub mod report;
+pub mod robust;
+pub mod smooth;
+pub mod synth;
+pub mod warp;
+
+#[cfg(test)]
+mod tests;
+
+pub use affine::{AffineFit, SolveLimits};
+pub use derivatives::Derivatives;
+pub use foe::FoeConfig;
+pub use report::{estimate_files, EstimateReport};
+pub use robust::RobustConfig;
+
+use crate::camera::Intrinsics;
+use crate::error::FieldError;
+use crate::image::GrayImage;
+use crate::observation::{
+    AffineObservation, AffineParams, Degeneracy, FoeObservation, Observation, PanTilt,
+};
+use derivatives::DerivativeScratch;
+use smooth::Smoother;
+
+/// Which dynamic image parameter the estimator delivers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Sign-count focus of expansion (§4.1).
+    Foe,
+    /// Affine parameters by plain least squares (§5.3).
+    Affine,
+    /// Affine parameters by robust multiresolution estimation.
+    Robust,
+}
+
+/// Estimator options (scenario section `[estimator]`).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorConfig {
+    /// What to estimate (default `affine`).
+    pub method: Method,
+    /// Samples whose smoothed gradient magnitude does not exceed this are
+    /// ignored; gray levels per pixel (default 2).
+    pub gradient_threshold: f64,
+    /// Derivative cell size `n` (cell `n × n × 2`, default 4 as in §6.2;
+    /// 2 is Horn's cube).
+    pub cell: usize,
+    /// Fewer usable samples than this is `no_texture` (default 6, minimum 6).
+    pub min_pixels: usize,
+    /// A larger condition number of the normal equations is
+    /// `ill_conditioned` (default 1e4; see [`affine::solve_equilibrated`]).
+    pub max_condition: f64,
+    /// Sign-count FOE options.
+    pub foe: FoeConfig,
+    /// Robust estimator options.
+    pub robust: RobustConfig,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Affine,
+            gradient_threshold: 2.0,
+            cell: 4,
+            min_pixels: 6,
+            max_condition: 1e4,
+            foe: FoeConfig::default(),
+            robust: RobustConfig::default(),
+        }
+    }
+}
+
+impl EstimatorConfig {
+    /// Checks every field; the error names it relative to `[estimator]`.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let t = crate::error::finite("gradient_threshold", self.gradient_threshold)?;
+        if t < 0.0 {
+            return Err(FieldError::new(
+                "gradient_threshold",
+                format!("must be ≥ 0 (got {t})"),
+            ));
+        }
+        if !(2..=8).contains(&self.cell) {
+            return Err(FieldError::new(
+                "cell",
+                format!("must be in 2..=8 (got {})", self.cell),
+            ));
+        }
+        if self.min_pixels < 6 {
+            return Err(FieldError::new(
+                "min_pixels",
+                format!("must be ≥ 6 (got {})", self.min_pixels),
+            ));
+        }
+        let c = crate::error::positive("max_condition", self.max_condition)?;
+        if c < 1.0 {
+            return Err(FieldError::new(
+                "max_condition",
+                format!("must be ≥ 1 (got {c})"),
+            ));
+        }
+        self.foe.validate().map_err(|e| e.in_section("foe"))?;
+        self.robust.validate().map_err(|e| e.in_section("robust"))?;
+        Ok(())
+    }
+
+    /// The limits handed to the least-squares solver.
+    pub fn limits(&self) -> SolveLimits {
+        SolveLimits {
+            min_pixels: self.min_pixels,
+            max_condition: self.max_condition,
+        }
+    }
+}
+
+/// What one frame pair yielded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The observation for the chosen method, ready for the control laws.
+    pub observation: Observation,
+    /// The sign-count FOE (computed for every method; `None` when it was
+    /// degenerate and the method is not [`Method::Foe`]).
+    pub foe: Option<FoeObservation>,
+    /// The affine parameters, focal units per unit time (affine methods).
+    pub affine: Option<AffineParams>,
+    /// Samples used by the chosen method (signs counted for the FOE).
+    pub pixels_used: usize,
+    /// Condition number of the normal equations (affine methods).
+    pub condition: Option<f64>,
+}
+
+/// The estimator: configuration, intrinsics and every buffer, reused.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    cam: Intrinsics,
+    cfg: EstimatorConfig,
+    smoother: Smoother,
+    s0: GrayImage,
+    s1: GrayImage,
+    deriv: Derivatives,
+    scratch: DerivativeScratch,
+    xs: Vec<f32>,
+    robust: robust::RobustEstimator,
+    have_weights: bool,
+    foe_hist: foe::SignHistograms,
+}
+
+/// Whether the hot loops may run their AVX2-compiled copies (checked at run
+/// time, cached by the standard library). Results are bit-identical either
+/// way: the loops fix the order of every floating-point operation and no
+/// fused multiply-add is requested.
+#[inline]
+pub(crate) fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Whether every sample is finite, without early exit so that it
+/// vectorises: `v · 0` is 0 for finite `v` and NaN otherwise.
+fn all_finite(data: &[f32]) -> bool {
+    let mut acc = [0f32; 8];
+    let chunks = data.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for l in 0..8 {
+            acc[l] += c[l] * 0.0;
+        }
+    }
+    acc.iter().chain(rest).all(|v| (v * 0.0) == 0.0)
+}
+
+fn bad(reason: impl Into<String>) -> Degeneracy {
+    Degeneracy::BadInput {
+        reason: reason.into(),
+    }
+}
+
+impl Estimator {
+    /// An estimator for frames of the size of `cam`; fails on an invalid
+    /// configuration or intrinsics (field `intrinsics`).
+    pub fn new(cam: Intrinsics, cfg: EstimatorConfig) -> Result<Self, FieldError> {
+        cam.validate()
+            .map_err(|e| FieldError::new("intrinsics", e.to_string()))?;
+        cfg.validate()?;
+        Ok(Self {
+            cam,
+            cfg,
+            smoother: Smoother::new(),
+            s0: GrayImage::default(),
+            s1: GrayImage::default(),
+            deriv: Derivatives::default(),
+            scratch: DerivativeScratch::default(),
+            xs: Vec::new(),
+            robust: robust::RobustEstimator::new(),
+            have_weights: false,
+            foe_hist: foe::SignHistograms::default(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.cfg
+    }
+
+    /// The intrinsics.
+    pub fn intrinsics(&self) -> &Intrinsics {
+        &self.cam
+    }
+
+    /// Estimates the chosen parameter from the pair `(f0, f1)` taken
+    /// `frame_interval` time units apart, while the camera rotated at
+    /// `rotation_during` (used to derotate the sign-count FOE and recorded in
+    /// the affine observation). Bad input (sizes, non-finite pixels, frames
+    /// smaller than the stencil, non-positive interval) is
+    /// [`Degeneracy::BadInput`]; uniform or saturated frames are
+    /// [`Degeneracy::NoTexture`].
+    pub fn estimate(
+        &mut self,
+        f0: &GrayImage,
+        f1: &GrayImage,
+        frame_interval: f64,
+        rotation_during: PanTilt,
+    ) -> Result<Estimate, Degeneracy> {
+        self.have_weights = false;
+        self.deriv.width = 0;
+        self.deriv.height = 0;
+        let k = self.cam;
+        if f0.width != f1.width || f0.height != f1.height {
+            return Err(bad(format!(
+                "frames differ in size ({}×{} vs {}×{})",
+                f0.width, f0.height, f1.width, f1.height
+            )));
+        }
+        if f0.width != k.width || f0.height != k.height {
+            return Err(bad(format!(
+                "frame size {}×{} differs from the camera's {}×{}",
+                f0.width, f0.height, k.width, k.height
+            )));
+        }
+        let min = self.cfg.cell.max(5);
+        if k.width < min || k.height < min {
+            return Err(bad(format!("frames smaller than the {min}×{min} stencil")));
+        }
+        if f0.data.len() != k.width * k.height || f1.data.len() != f0.data.len() {
+            return Err(bad("frame buffer length does not match its size"));
+        }
+        if !all_finite(&f0.data) || !all_finite(&f1.data) {
+            return Err(bad("non-finite pixel values"));
+        }
+        if !(frame_interval.is_finite() && frame_interval > 0.0) {
+            return Err(bad(format!(
+                "frame interval must be finite and > 0 (got {frame_interval})"
+            )));
+        }
+        if !rotation_during.is_finite() {
+            return Err(Degeneracy::NonFinite {
+                what: "rotation during the frame pair",
+            });
+        }
+        self.smoother.smooth(f0, &mut self.s0);
+        self.smoother.smooth(f1, &mut self.s1);
+        if !derivatives::compute_derivatives(
+            &self.s0,
+            &self.s1,
+            self.cfg.cell,
+            &mut self.scratch,
+            &mut self.deriv,
+        ) {
+            return Err(bad("frames smaller than the derivative cell"));
+        }
+        let thr = self.cfg.gradient_threshold;
+        let rot_frame = PanTilt::new(
+            rotation_during.a * frame_interval,
+            rotation_during.b * frame_interval,
+        );
+        let foe = foe::foe_sign_count(
+            &self.deriv,
+            &k,
+            thr,
+            &self.cfg.foe,
+            self.cfg.min_pixels,
+            rot_frame,
+            &mut self.foe_hist,
+        );
+        let rate = |fit: AffineFit| AffineParams(fit.params.0.map(|v| v / frame_interval));
+        match self.cfg.method {
+            Method::Foe => {
+                let (f, counts) = foe?;
+                Ok(Estimate {
+                    observation: Observation::Foe(f),
+                    foe: Some(f),
+                    affine: None,
+                    pixels_used: (counts.x_pos + counts.x_neg).min(counts.y_pos + counts.y_neg),
+                    condition: None,
+                })
+            }
+            Method::Affine | Method::Robust => {
+                let fit = if self.cfg.method == Method::Affine {
+                    affine::affine_ls(&self.deriv, &k, thr, self.cfg.limits(), &mut self.xs)?
+                } else {
+                    let fs = robust::FitSettings {
+                        cell: self.cfg.cell,
+                        threshold: thr,
+                        limits: self.cfg.limits(),
+                    };
+                    let r = self
+                        .robust
+                        .estimate(&self.s0, &self.s1, &k, &fs, &self.cfg.robust);
+                    self.have_weights = r.is_ok();
+                    r?
+                };
+                let params = rate(fit);
+                if !params.is_finite() {
+                    return Err(Degeneracy::NonFinite {
+                        what: "affine parameters",
+                    });
+                }
+                Ok(Estimate {
+                    observation: Observation::Affine(AffineObservation {
+                        params,
+                        rotation_during,
+                    }),
+                    foe: foe.ok().map(|f| f.0),
+                    affine: Some(params),
+                    pixels_used: fit.pixels_used,
+                    condition: Some(fit.condition),
+                })
+            }
+        }
+    }
+
+    /// Derivatives of the last pair (of the smoothed input frames, not
+    /// warped); empty before the first pair or after bad input.
+    pub fn derivatives(&self) -> &Derivatives {
+        &self.deriv
+    }
+
+    /// The robust estimator's final weights (inlier mask in [0, 1], on the
+    /// grid of [`Estimator::derivatives`]) after a successful robust estimate.
+    pub fn inlier_weights(&self) -> Option<&GrayImage> {
+        self.have_weights.then(|| self.robust.weights())
+    }
+
+    /// Normal-flow arrows of the last pair (see
+    /// [`normal_flow::normal_flow_arrows`]): every `step`-th sample, origin
+    /// and vector in pixels (per frame).
+    pub fn normal_flow_arrows(&self, step: usize, out: &mut Vec<([f32; 2], [f32; 2])>) {
+        normal_flow::normal_flow_arrows(&self.deriv, self.cfg.gradient_threshold, step, out);
+    }
+}

@@ -1,0 +1,482 @@
+//! Loading a URDF: reading the file (or the embedded AFMA6), parsing it with
+//! urdf-rs, and checking everything the world relies on — a single tree, the
+//! camera link present, exactly six actuated joints, all of them between the
+//! root and the camera. The result, [`RobotModel`], holds the parsed robot,
+//! its f64 [`Chain`] and its visuals. Works for any six-DOF URDF, not only ours.
+
+use super::chain::{pose_from_xyz_rpy, Chain, ChainJoint, JointKind};
+use super::config::{RobotConfig, BUILTIN_AFMA6};
+use super::error::RobotError;
+use super::visuals::{link_visuals, LinkVisuals};
+use glam::DVec3;
+use rapier3d_urdf::urdf_rs;
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+/// The embedded AFMA6 model (`assets/afma6.urdf`).
+pub const AFMA6_URDF: &str = include_str!("../../assets/afma6.urdf");
+
+/// A parsed and validated robot description.
+#[derive(Debug, Clone)]
+pub struct RobotModel {
+    /// The robot as parsed by urdf-rs.
+    pub robot: urdf_rs::Robot,
+    /// The file name used in messages (`builtin:afma6` for the embedded one).
+    pub file: String,
+    /// Directory against which mesh paths are resolved.
+    pub urdf_dir: PathBuf,
+    /// The chain root → camera in f64.
+    pub chain: Chain,
+    /// Index of the camera link in `robot.links`.
+    pub camera_link: usize,
+    /// Index of the root link in `robot.links`.
+    pub root_link: usize,
+    /// Visuals of every link, in the order of `robot.links`.
+    pub visuals: Vec<LinkVisuals>,
+}
+
+/// Extracts `Line: N, Column: M` from an XML parser message, when present.
+fn xml_position(message: &str) -> (Option<u32>, Option<u32>) {
+    let num_after = |key: &str| -> Option<u32> {
+        let i = message.find(key)? + key.len();
+        let digits: String = message[i..]
+            .trim_start()
+            .chars()
+            .take_while(|c| c.is_ascii_digit())
+            .collect();
+        digits.parse().ok()
+    };
+    (num_after("Line:"), num_after("Column:"))
+}
+
+impl RobotModel {
+    /// Loads the URDF named by `cfg.urdf` (relative paths from `base_dir`,
+    /// the scenario file's directory) with `cfg.camera_link` as the camera.
+    pub fn load(cfg: &RobotConfig, base_dir: &Path) -> Result<Self, RobotError> {
+        if cfg.urdf == BUILTIN_AFMA6 {
+            return Self::parse(AFMA6_URDF, BUILTIN_AFMA6, base_dir, &cfg.camera_link);
+        }
+        let path = base_dir.join(&cfg.urdf);
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(&path).map_err(|e| RobotError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let dir = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| base_dir.to_path_buf());
+        Self::parse(&text, &file, &dir, &cfg.camera_link)
+    }
+
+    /// Parses and validates URDF text. `file` is used in messages and
+    /// `urdf_dir` to resolve mesh paths.
+    pub fn parse(
+        text: &str,
+        file: &str,
+        urdf_dir: &Path,
+        camera: &str,
+    ) -> Result<Self, RobotError> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| {
+            let message = e.to_string();
+            let (line, column) = xml_position(&message);
+            RobotError::Xml {
+                file: file.to_string(),
+                line,
+                column,
+                message,
+            }
+        })?;
+        let structure = |message: String| RobotError::Structure {
+            file: file.to_string(),
+            message,
+        };
+
+        // Names unique, joints referring to existing links, one parent per link.
+        let mut link_index = HashMap::new();
+        for (i, l) in robot.links.iter().enumerate() {
+            if link_index.insert(l.name.as_str(), i).is_some() {
+                return Err(structure(format!("duplicate link name `{}`", l.name)));
+            }
+        }
+        if robot.links.is_empty() {
+            return Err(structure("the robot has no link".into()));
+        }
+        let mut joint_names = HashSet::new();
+        let mut parent_joint: HashMap<&str, usize> = HashMap::new();
+        for (i, j) in robot.joints.iter().enumerate() {
+            if !joint_names.insert(j.name.as_str()) {
+                return Err(structure(format!("duplicate joint name `{}`", j.name)));
+            }
+            for end in [&j.parent.link, &j.child.link] {
+                if !link_index.contains_key(end.as_str()) {
+                    return Err(structure(format!(
+                        "joint `{}` refers to unknown link `{end}`",
+                        j.name
+                    )));
+                }
+            }
+            if parent_joint.insert(j.child.link.as_str(), i).is_some() {
+                return Err(structure(format!(
+                    "link `{}` is the child of two joints",
+                    j.child.link
+                )));
+            }
+        }
+        let roots: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !parent_joint.contains_key(n))
+            .collect();
+        if roots.len() != 1 {
+            return Err(structure(format!(
+                "the links must form one tree with a single root, found roots: {}",
+                if roots.is_empty() {
+                    "none (a cycle)".to_string()
+                } else {
+                    roots.join(", ")
+                }
+            )));
+        }
+        let root_link = link_index[roots[0]];
+
+        // Actuated joints.
+        let mut actuated = Vec::new();
+        for j in &robot.joints {
+            match j.joint_type {
+                urdf_rs::JointType::Fixed => {}
+                urdf_rs::JointType::Revolute
+                | urdf_rs::JointType::Continuous
+                | urdf_rs::JointType::Prismatic => actuated.push(j.name.clone()),
+                ref t => {
+                    return Err(structure(format!(
+                        "joint `{}` has type {t:?}; only revolute, continuous, prismatic and fixed are supported",
+                        j.name
+                    )))
+                }
+            }
+        }
+        if actuated.len() != 6 {
+            return Err(RobotError::ActuatedJoints {
+                file: file.to_string(),
+                found: actuated,
+            });
+        }
+
+        // The camera link and the path root → camera.
+        let Some(&camera_link) = link_index.get(camera) else {
+            return Err(RobotError::NoCameraLink {
+                file: file.to_string(),
+                camera_link: camera.to_string(),
+                available: robot.links.iter().map(|l| l.name.clone()).collect(),
+            });
+        };
+        let mut path = Vec::new();
+        let mut link = camera;
+        while let Some(&ji) = parent_joint.get(link) {
+            if path.len() > robot.joints.len() {
+                return Err(structure("the joints form a cycle".into()));
+            }
+            path.push(ji);
+            link = robot.joints[ji].parent.link.as_str();
+        }
+        path.reverse();
+        let on_path: HashSet<&str> = path
+            .iter()
+            .map(|&i| robot.joints[i].name.as_str())
+            .collect();
+        let off: Vec<String> = actuated
+            .iter()
+            .filter(|n| !on_path.contains(n.as_str()))
+            .cloned()
+            .collect();
+        if !off.is_empty() {
+            return Err(RobotError::CameraNotOnChain {
+                file: file.to_string(),
+                camera_link: camera.to_string(),
+                joints: off,
+            });
+        }
+
+        let mut joints = Vec::with_capacity(path.len());
+        let mut act = Vec::with_capacity(6);
+        for &ji in &path {
+            let j = &robot.joints[ji];
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+                urdf_rs::JointType::Fixed => JointKind::Fixed,
+                _ => JointKind::Revolute,
+            };
+            let axis = DVec3::from_array(j.axis.xyz.0);
+            if kind != JointKind::Fixed && !(axis.is_finite() && axis.length() > 1e-9) {
+                return Err(structure(format!(
+                    "joint `{}` has a zero or invalid axis",
+                    j.name
+                )));
+            }
+            let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (j.limit.lower, j.limit.upper)
+            };
+            if kind != JointKind::Fixed && (lower.is_nan() || upper.is_nan() || lower > upper) {
+                return Err(structure(format!(
+                    "joint `{}` has limits lower = {lower} > upper = {upper} (or not numbers)",
+                    j.name
+                )));
+            }
+            if kind != JointKind::Fixed {
+                act.push(joints.len());
+            }
+            joints.push(ChainJoint {
+                name: j.name.clone(),
+                kind,
+                origin: pose_from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0),
+                axis: if kind == JointKind::Fixed {
+                    DVec3::X
+                } else {
+                    axis.normalize()
+                },
+                lower,
+                upper,
+                effort: j.limit.effort.max(0.0),
+                velocity: j.limit.velocity.max(0.0),
+            });
+        }
+        let actuated: [usize; 6] = act
+            .try_into()
+            .map_err(|_| structure("internal: chain".into()))?;
+        let visuals = link_visuals(&robot, urdf_dir);
+        Ok(Self {
+            robot,
+            file: file.to_string(),
+            urdf_dir: urdf_dir.to_path_buf(),
+            chain: Chain { joints, actuated },
+            camera_link,
+            root_link,
+            visuals,
+        })
+    }
+
+    /// Checks that `q` is inside the joint limits, naming the first joint that is not.
+    pub fn check_within_limits(&self, q: &[f64; 6]) -> Result<(), RobotError> {
+        for (k, (lo, hi)) in self.chain.limits().iter().enumerate() {
+            if !(q[k] >= *lo && q[k] <= *hi) {
+                return Err(RobotError::StartOutsideLimits {
+                    index: k,
+                    joint: self.chain.actuated_joint(k).name.clone(),
+                    value: q[k],
+                    lower: *lo,
+                    upper: *hi,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A small six-DOF URDF; `extra` is inserted before `</robot>`, `camera`
+    /// names the link the camera hangs from.
+    pub(crate) fn urdf6(extra: &str, joint6_type: &str) -> String {
+        let mut s =
+            String::from("<?xml version=\"1.0\"?>\n<robot name=\"t\">\n  <link name=\"l0\"/>\n");
+        let types = [
+            "prismatic",
+            "prismatic",
+            "revolute",
+            "revolute",
+            "revolute",
+            joint6_type,
+        ];
+        for (i, t) in types.iter().enumerate() {
+            s += &format!(
+                "  <link name=\"l{}\"><inertial><mass value=\"1\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial></link>\n  <joint name=\"j{}\" type=\"{t}\"><parent link=\"l{i}\"/><child link=\"l{}\"/><origin xyz=\"0 0 0.1\" rpy=\"0 0 0\"/><axis xyz=\"{}\"/><limit lower=\"-1\" upper=\"1\" effort=\"10\" velocity=\"1\"/></joint>\n",
+                i + 1,
+                i,
+                i + 1,
+                ["1 0 0", "0 1 0", "0 0 1", "1 0 0", "0 1 0", "0 0 1"][i]
+            );
+        }
+        s += "  <link name=\"camera\"/>\n  <joint name=\"cam\" type=\"fixed\"><parent link=\"l6\"/><child link=\"camera\"/><origin xyz=\"0.1 0 0\" rpy=\"0 0 0\"/></joint>\n";
+        s += extra;
+        s += "</robot>\n";
+        s
+    }
+
+    fn parse(text: &str, cam: &str) -> Result<RobotModel, RobotError> {
+        RobotModel::parse(text, "test.urdf", Path::new("."), cam)
+    }
+
+    #[test]
+    fn builtin_afma6_loads_with_six_joints_and_camera() {
+        let m = RobotModel::load(&RobotConfig::default(), Path::new(".")).unwrap();
+        assert_eq!(
+            m.chain.actuated_names(),
+            [
+                "joint1_x",
+                "joint2_y",
+                "joint3_z",
+                "joint4_pan",
+                "joint5_tilt",
+                "joint6_roll"
+            ]
+            .map(String::from)
+        );
+        assert_eq!(m.robot.links[m.camera_link].name, "camera");
+        let lim = m.chain.limits();
+        assert_eq!(lim[0], (-0.7501, 0.6001));
+        assert_eq!(lim[4], (-0.3001, 2.4801));
+        assert_eq!(lim[5], (-1.5901, 1.5901));
+        // The wrist offset between the last two axes.
+        let j6 = m.chain.actuated_joint(5);
+        assert!((j6.origin.translation.length() - 0.06924).abs() < 1e-12);
+        assert!(m
+            .visuals
+            .iter()
+            .all(|l| l.name == "camera" || !l.visuals.is_empty()));
+    }
+
+    #[test]
+    fn afma6_forward_kinematics_matches_yourdfpy() {
+        // Reference from `yourdfpy` 0.0.60 (get_transform('camera','base_link'))
+        // on assets/afma6.urdf at q = (0.1, -0.2, 0.3, 0.7, 1.1, -0.4).
+        let m = RobotModel::load(&RobotConfig::default(), Path::new(".")).unwrap();
+        let p = m.chain.forward(&[0.1, -0.2, 0.3, 0.7, 1.1, -0.4]);
+        let r = glam::DMat3::from_quat(p.rotation);
+        let expect_r = [
+            [0.858804, -0.376955, 0.346929],
+            [-0.480889, -0.826654, 0.292215],
+            [0.176639, -0.41779, -0.891207],
+        ];
+        let expect_t = [0.11872, -0.184232, 1.249264];
+        for (i, row) in expect_r.iter().enumerate() {
+            assert!((p.translation[i] - expect_t[i]).abs() < 2e-6);
+            for (j, e) in row.iter().enumerate() {
+                assert!((r.col(j)[i] - e).abs() < 2e-6, "R[{i}][{j}]");
+            }
+        }
+    }
+
+    #[test]
+    fn generic_six_dof_urdf_loads() {
+        let m = parse(&urdf6("", "revolute"), "camera").unwrap();
+        assert_eq!(m.chain.joints.len(), 7);
+        let c = parse(&urdf6("", "continuous"), "camera").unwrap();
+        assert_eq!(c.chain.limits()[5], (f64::NEG_INFINITY, f64::INFINITY));
+    }
+
+    #[test]
+    fn bad_urdfs_are_typed_errors() {
+        // Invalid XML, with the position.
+        let e = parse(
+            "<robot name=\"x\">\n  <link name=\"a\">\n</robot>",
+            "camera",
+        )
+        .unwrap_err();
+        assert!(matches!(e, RobotError::Xml { .. }), "{e}");
+        let e = parse(
+            "<robot name=\"x\">\n  <link name=\"a\"/ x>\n</robot>",
+            "camera",
+        )
+        .unwrap_err();
+        match &e {
+            RobotError::Xml { line, column, .. } => {
+                assert_eq!((*line, *column), (Some(2), Some(18)), "{e}")
+            }
+            _ => panic!("{e}"),
+        }
+        assert!(e.to_string().starts_with("test.urdf:"), "{e}");
+        // Not a URDF document (urdf-rs reads it as an empty robot).
+        let e = parse("<foo/>", "camera").unwrap_err();
+        assert!(
+            matches!(e, RobotError::Xml { .. } | RobotError::Structure { .. }),
+            "{e}"
+        );
+        // No such camera link.
+        let e = parse(&urdf6("", "revolute"), "eye").unwrap_err();
+        assert!(
+            matches!(&e, RobotError::NoCameraLink { camera_link, .. } if camera_link == "eye"),
+            "{e}"
+        );
+        // Five actuated joints.
+        let e = parse(&urdf6("", "fixed"), "camera").unwrap_err();
+        assert!(
+            matches!(&e, RobotError::ActuatedJoints { found, .. } if found.len() == 5),
+            "{e}"
+        );
+        // Seven actuated joints.
+        let extra = "<link name=\"x\"/><joint name=\"j7\" type=\"revolute\"><parent link=\"l6\"/><child link=\"x\"/><axis xyz=\"1 0 0\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n";
+        let e = parse(&urdf6(extra, "revolute"), "camera").unwrap_err();
+        assert!(
+            matches!(&e, RobotError::ActuatedJoints { found, .. } if found.len() == 7),
+            "{e}"
+        );
+        // Camera on a branch not moved by all six joints: hang it from l3.
+        let t = urdf6("", "revolute").replace(
+            "<parent link=\"l6\"/><child link=\"camera\"/>",
+            "<parent link=\"l3\"/><child link=\"camera\"/>",
+        );
+        let e = parse(&t, "camera").unwrap_err();
+        match &e {
+            RobotError::CameraNotOnChain { joints, .. } => assert_eq!(joints, &["j3", "j4", "j5"]),
+            _ => panic!("{e}"),
+        }
+        // Unknown link, duplicate names, unsupported joint type.
+        let t = urdf6("", "revolute").replace(
+            "<parent link=\"l6\"/><child link=\"camera\"/>",
+            "<parent link=\"nope\"/><child link=\"camera\"/>",
+        );
+        assert!(matches!(
+            parse(&t, "camera").unwrap_err(),
+            RobotError::Structure { .. }
+        ));
+        let t = urdf6("<link name=\"l2\"/>", "revolute");
+        assert!(matches!(
+            parse(&t, "camera").unwrap_err(),
+            RobotError::Structure { .. }
+        ));
+        let e = parse(&urdf6("", "floating"), "camera").unwrap_err();
+        assert!(matches!(e, RobotError::Structure { .. }), "{e}");
+        // Missing file.
+        let cfg = RobotConfig {
+            urdf: "does/not/exist.urdf".into(),
+            ..Default::default()
+        };
+        let e = RobotModel::load(&cfg, Path::new("/tmp")).unwrap_err();
+        assert!(
+            matches!(&e, RobotError::Io { file, .. } if file.ends_with("exist.urdf")),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn start_pose_outside_limits_names_the_joint() {
+        let m = RobotModel::load(&RobotConfig::default(), Path::new(".")).unwrap();
+        m.check_within_limits(&RobotConfig::default().q_start)
+            .unwrap();
+        let e = m
+            .check_within_limits(&[0.0, 0.0, 0.0, 0.0, 2.5, 0.0])
+            .unwrap_err();
+        match &e {
+            RobotError::StartOutsideLimits {
+                index: 4,
+                joint,
+                upper,
+                ..
+            } => {
+                assert_eq!(joint, "joint5_tilt");
+                assert_eq!(*upper, 2.4801);
+            }
+            _ => panic!("{e}"),
+        }
+        assert_eq!(e.as_field_error().unwrap().field, "q_start[4]");
+        assert!(m
+            .check_within_limits(&[f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .is_err());
+    }
+}

@@ -1,0 +1,185 @@
+//! The links' visual geometry, read from the URDF `<visual>` elements, for the
+//! recording (the lead logs each link's shapes once and its pose each step).
+//! Mesh file names are resolved here, relative to the URDF file, without ROS:
+//! `package://PKG/REST` is looked up in the URDF's directory and its
+//! ancestors (never through `rospack`), `file://` is stripped, and relative
+//! paths are taken from the URDF's directory.
+
+use super::chain::pose_from_xyz_rpy;
+use crate::camera::Pose;
+use rapier3d_urdf::urdf_rs;
+use std::path::{Path, PathBuf};
+
+/// A visual shape in its link frame, URDF conventions (cylinders and
+/// capsules along their local z).
+#[derive(Debug, Clone, PartialEq)]
+pub enum VisualShape {
+    /// A box with full side lengths `size` (metres).
+    Box {
+        /// Full sizes along x, y, z.
+        size: [f64; 3],
+    },
+    /// A cylinder along local z.
+    Cylinder {
+        /// Radius.
+        radius: f64,
+        /// Full length.
+        length: f64,
+    },
+    /// A capsule along local z (`length` between the sphere centres).
+    Capsule {
+        /// Radius.
+        radius: f64,
+        /// Length of the cylindrical part.
+        length: f64,
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius.
+        radius: f64,
+    },
+    /// A mesh file.
+    Mesh {
+        /// The resolved path.
+        path: PathBuf,
+        /// Per-axis scale.
+        scale: [f64; 3],
+        /// Whether the resolved file exists (a missing mesh is not an error:
+        /// it only cannot be drawn).
+        exists: bool,
+    },
+}
+
+/// One `<visual>` of a link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VisualGeom {
+    /// The shape.
+    pub shape: VisualShape,
+    /// `link_from_visual` (the `<origin>`).
+    pub origin: Pose,
+    /// RGBA colour from the visual's material or the robot's named material.
+    pub rgba: Option<[f32; 4]>,
+}
+
+/// The visuals of one URDF link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkVisuals {
+    /// The link's name.
+    pub name: String,
+    /// Its visuals (possibly none, e.g. the camera frame).
+    pub visuals: Vec<VisualGeom>,
+}
+
+/// Resolves a URDF mesh file name against the URDF's directory (see the
+/// module doc). Returns the path and whether it exists.
+pub fn resolve_mesh_path(filename: &str, urdf_dir: &Path) -> (PathBuf, bool) {
+    if let Some(rest) = filename.strip_prefix("package://") {
+        let (pkg, tail) = rest.split_once('/').unwrap_or((rest, ""));
+        let mut candidates = Vec::new();
+        for dir in urdf_dir.ancestors() {
+            candidates.push(dir.join(tail));
+            candidates.push(dir.join(pkg).join(tail));
+            if dir.file_name().is_some_and(|n| n == pkg) {
+                candidates.insert(0, dir.join(tail));
+            }
+        }
+        for c in &candidates {
+            if c.is_file() {
+                return (c.clone(), true);
+            }
+        }
+        return (urdf_dir.join(tail), false);
+    }
+    let plain = filename.strip_prefix("file://").unwrap_or(filename);
+    let p = Path::new(plain);
+    let path = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        urdf_dir.join(p)
+    };
+    let exists = path.is_file();
+    (path, exists)
+}
+
+fn colour_of(m: &Option<urdf_rs::Material>, robot: &urdf_rs::Robot) -> Option<[f32; 4]> {
+    let m = m.as_ref()?;
+    let c = m.color.as_ref().or_else(|| {
+        robot
+            .materials
+            .iter()
+            .find(|n| n.name == m.name)
+            .and_then(|n| n.color.as_ref())
+    })?;
+    let v = c.rgba.0;
+    Some([v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32])
+}
+
+/// The visuals of every link of `robot`, in the order of `robot.links`.
+pub fn link_visuals(robot: &urdf_rs::Robot, urdf_dir: &Path) -> Vec<LinkVisuals> {
+    robot
+        .links
+        .iter()
+        .map(|link| LinkVisuals {
+            name: link.name.clone(),
+            visuals: link
+                .visual
+                .iter()
+                .map(|v| {
+                    let shape = match &v.geometry {
+                        urdf_rs::Geometry::Box { size } => VisualShape::Box { size: size.0 },
+                        urdf_rs::Geometry::Cylinder { radius, length } => VisualShape::Cylinder {
+                            radius: *radius,
+                            length: *length,
+                        },
+                        urdf_rs::Geometry::Capsule { radius, length } => VisualShape::Capsule {
+                            radius: *radius,
+                            length: *length,
+                        },
+                        urdf_rs::Geometry::Sphere { radius } => {
+                            VisualShape::Sphere { radius: *radius }
+                        }
+                        urdf_rs::Geometry::Mesh { filename, scale } => {
+                            let (path, exists) = resolve_mesh_path(filename, urdf_dir);
+                            VisualShape::Mesh {
+                                path,
+                                scale: scale.map(|s| s.0).unwrap_or([1.0; 3]),
+                                exists,
+                            }
+                        }
+                    };
+                    VisualGeom {
+                        shape,
+                        origin: pose_from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
+                        rgba: colour_of(&v.material, robot),
+                    }
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mesh_paths_resolve_without_ros() {
+        let root = std::env::temp_dir().join(format!("dynservo-robot-mesh-{}", std::process::id()));
+        let urdf_dir = root.join("my_robot").join("urdf");
+        std::fs::create_dir_all(urdf_dir.join("meshes")).unwrap();
+        std::fs::create_dir_all(root.join("my_robot").join("meshes")).unwrap();
+        std::fs::write(root.join("my_robot/meshes/a.stl"), b"solid").unwrap();
+        std::fs::write(urdf_dir.join("meshes/b.stl"), b"solid").unwrap();
+        let (p, ok) = resolve_mesh_path("package://my_robot/meshes/a.stl", &urdf_dir);
+        assert!(ok && p == root.join("my_robot/meshes/a.stl"), "{p:?}");
+        let (p, ok) = resolve_mesh_path("meshes/b.stl", &urdf_dir);
+        assert!(ok && p == urdf_dir.join("meshes/b.stl"));
+        let (p, ok) = resolve_mesh_path("package://other/none.stl", &urdf_dir);
+        assert!(!ok && p == urdf_dir.join("none.stl"));
+        let abs = urdf_dir.join("meshes/b.stl");
+        let (p, ok) =
+            resolve_mesh_path(&format!("file://{}", abs.display()), Path::new("/nowhere"));
+        assert!(ok && p == abs);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}
