@@ -11,6 +11,7 @@
 pub mod camera;
 pub mod cli;
 pub mod control;
+pub mod detect;
 pub mod error;
 pub mod image;
 pub mod motion;
@@ -22,3 +23,4 @@ pub mod run;
 pub mod scenario;
 pub mod scene;
 pub mod world;
+pub mod bench;

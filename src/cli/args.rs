@@ -36,6 +36,55 @@ pub enum Command {
         /// A `.rrd` file written by `dynservo run`.
         recording: String,
     },
+    /// Estimate the FOE and the affine motion parameters from two frames.
+    Estimate(EstimateArgs),
+    /// Render one frame of a robot scenario's camera to an 8-bit gray PNG.
+    Render {
+        /// Built-in scenario name or path to a TOML file (robot world).
+        scenario: String,
+        /// PNG file to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+        /// Iteration whose first image is rendered (0: the start pose).
+        #[arg(long, default_value_t = 0)]
+        frame: u32,
+    },
+    /// Time every stage of the pipeline and print a table.
+    Bench {
+        /// Fewer repetitions (a quick look, noisier figures).
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+/// Arguments of `dynservo estimate`.
+#[derive(Debug, clap::Args)]
+pub struct EstimateArgs {
+    /// First frame (PNG or PGM, gray or colour).
+    pub frame1: PathBuf,
+    /// Second frame, same size.
+    pub frame2: PathBuf,
+    /// Horizontal focal length in pixels (with --fy, --cx, --cy).
+    #[arg(long, requires_all = ["fy", "cx", "cy"], conflicts_with = "fov")]
+    pub fx: Option<f64>,
+    /// Vertical focal length in pixels.
+    #[arg(long, requires_all = ["fx", "cx", "cy"])]
+    pub fy: Option<f64>,
+    /// Principal point, horizontal, pixels.
+    #[arg(long, requires_all = ["fx", "fy", "cy"])]
+    pub cx: Option<f64>,
+    /// Principal point, vertical, pixels.
+    #[arg(long, requires_all = ["fx", "fy", "cx"])]
+    pub cy: Option<f64>,
+    /// Horizontal field of view in degrees (principal point at the centre; default 35).
+    #[arg(long)]
+    pub fov: Option<f64>,
+    /// `foe`, `affine` (plain least squares) or `robust`.
+    #[arg(long, default_value = "affine")]
+    pub method: String,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `dynservo run`.

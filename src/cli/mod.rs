@@ -4,8 +4,9 @@
 //! arguments), 1 on a run that could not complete.
 
 mod args;
+mod estimate;
 
-pub use args::{Cli, Command, RunArgs};
+pub use args::{Cli, Command, EstimateArgs, RunArgs};
 
 use crate::run::{run_scenario, RunError, RunOptions};
 use crate::scenario::{self, builtin, InputError};
@@ -54,6 +55,12 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
         Command::Show { scenario } => {
             let loaded = scenario::load(&scenario)?;
             print!("{}", loaded.scenario.to_toml());
+            Ok(())
+        }
+        Command::Estimate(a) => estimate::estimate(&a),
+        Command::Render { scenario, out, frame } => estimate::render(&scenario, &out, frame),
+        Command::Bench { quick } => {
+            crate::bench::print_table(quick);
             Ok(())
         }
         Command::Inspect { recording } => {

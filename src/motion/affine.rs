@@ -67,6 +67,9 @@ pub struct AffineFit {
     pub pixels_used: usize,
     /// Condition number of the equilibrated normal matrix.
     pub condition: f64,
+    /// `[q1, q2]` of the quadratic planar model (focal units⁻¹ per frame;
+    /// see [`crate::motion::quadratic`]); `None` for the affine model.
+    pub quadratic: Option<[f64; 2]>,
 }
 
 /// Limits that turn a fit into a [`Degeneracy`].
@@ -89,6 +92,21 @@ pub struct Moments {
     pub temporal: [[f64; 3]; 2],
     /// Number of samples with non-zero weight.
     pub count: usize,
+    /// The higher moments the quadratic model needs (zero and not
+    /// `present` after [`accumulate`]).
+    pub high: HighMoments,
+}
+
+/// Moments of the quadratic planar model beyond those of the affine one.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HighMoments {
+    /// `Σ w Ix² m`, `Σ w Ix Iy m`, `Σ w Iy² m` for the monomials
+    /// `m = (x³, x²y, xy², y³, x⁴, x³y, x²y², xy³, y⁴)`.
+    pub spatial: [[f64; 9]; 3],
+    /// `Σ w Ix It m`, `Σ w Iy It m` for `m = (x², xy, y²)`.
+    pub temporal: [[f64; 3]; 2],
+    /// Whether these were accumulated ([`accumulate_quadratic`]).
+    pub present: bool,
 }
 
 /// The weight of a sample within one row, given its focal `x` and its
@@ -99,11 +117,13 @@ pub trait RowWeight: Copy {
     const UNIT: bool = false;
     /// Weight of the sample (≥ 0).
     fn weight(&self, x: f32, ix: f32, iy: f32, it: f32) -> f32;
-    /// When the weight is Tukey's biweight of an affine residual,
-    /// `w = max(1 − u², 0)²` with `u = (ix (cu + su x) + iy (cv + sv x) + it) · inv_c`,
-    /// its coefficients `[cu, su, cv, sv, inv_c]`, so that the SIMD kernel
-    /// can evaluate it in the same operation order as [`RowWeight::weight`].
-    fn tukey_coefficients(&self) -> Option<[f32; 5]> {
+    /// When the weight is Tukey's biweight of an affine or quadratic residual,
+    /// `w = max(1 − u², 0)²` with
+    /// `u = (ix (cu + (su + tu x) x) + iy (cv + sv x) + it) · inv_c`,
+    /// its coefficients `[cu, su, tu, cv, sv, inv_c]` (`tu = 0` for the
+    /// affine model), so that the SIMD kernel can evaluate it in the same
+    /// operation order as [`RowWeight::weight`].
+    fn tukey_coefficients(&self) -> Option<[f32; 6]> {
         None
     }
 }
@@ -139,8 +159,9 @@ impl SampleWeights for UnitWeights {
 const LANES: usize = 8;
 
 /// Per-row sums, in the order xx·(1,x,x²), xy·(1,x,x²), yy·(1,x,x²),
-/// xt·(1,x), yt·(1,x), count.
-type RowSums = [f32; 14];
+/// xt·(1,x), yt·(1,x), count; then, for the quadratic model only,
+/// xx·(x³,x⁴), xy·(x³,x⁴), yy·(x³,x⁴), xt·x², yt·x².
+type RowSums = [f32; 22];
 
 /// `LANES` floats operated on element-wise (the compiler maps this onto
 /// SIMD registers).
@@ -184,7 +205,7 @@ impl V {
 /// Row kernel: sums over one row of samples, in `LANES` independent lanes
 /// written as element-wise operations so that the compiler vectorises them.
 #[inline(always)]
-fn row_sums<W: RowWeight>(
+fn row_sums<W: RowWeight, const Q: bool>(
     ix: &[f32],
     iy: &[f32],
     it: &[f32],
@@ -193,7 +214,7 @@ fn row_sums<W: RowWeight>(
     rw: W,
 ) -> RowSums {
     let n = ix.len().min(iy.len()).min(it.len()).min(xs.len());
-    let mut acc = [V::zero(); 14];
+    let mut acc = [V::zero(); 22];
     let full = n / LANES * LANES;
     let mut k = 0;
     while k < full {
@@ -235,13 +256,24 @@ fn row_sums<W: RowWeight>(
             acc[10 + 2 * q] = acc[10 + 2 * q].add(p[3 + q].mul(x));
         }
         acc[13] = acc[13].add(V(one));
+        if Q {
+            let x3 = x2.mul(x);
+            let x4 = x2.mul(x2);
+            for q in 0..3 {
+                acc[14 + 2 * q] = acc[14 + 2 * q].add(p[q].mul(x3));
+                acc[15 + 2 * q] = acc[15 + 2 * q].add(p[q].mul(x4));
+            }
+            for q in 0..2 {
+                acc[20 + q] = acc[20 + q].add(p[3 + q].mul(x2));
+            }
+        }
         k += LANES;
     }
-    let mut out = [0f32; 14];
+    let mut out = [0f32; 22];
     for (o, a) in out.iter_mut().zip(acc.iter()) {
         *o = a.sum();
     }
-    row_tail(&mut out, ix, iy, it, xs, thr2, &rw, full, n);
+    row_tail::<W, Q>(&mut out, ix, iy, it, xs, thr2, &rw, full, n);
     out
 }
 
@@ -252,7 +284,7 @@ fn row_sums<W: RowWeight>(
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn row_sums_avx2<W: RowWeight>(
+unsafe fn row_sums_avx2<W: RowWeight, const Q: bool>(
     ix: &[f32],
     iy: &[f32],
     it: &[f32],
@@ -263,11 +295,11 @@ unsafe fn row_sums_avx2<W: RowWeight>(
     use std::arch::x86_64::*;
     let n = ix.len().min(iy.len()).min(it.len()).min(xs.len());
     let full = n / LANES * LANES;
-    let mut out = [0f32; 14];
+    let mut out = [0f32; 22];
     // SAFETY: every load reads lanes k..k+8 with k + 8 ≤ full ≤ n of each
     // slice; AVX2 is available (caller's contract).
     unsafe {
-        let mut acc = [_mm256_setzero_ps(); 14];
+        let mut acc = [_mm256_setzero_ps(); 22];
         let thr = _mm256_set1_ps(thr2);
         let one = _mm256_set1_ps(1.0);
         let zero = _mm256_setzero_ps();
@@ -280,8 +312,9 @@ unsafe fn row_sums_avx2<W: RowWeight>(
             let x = _mm256_loadu_ps(xs.as_ptr().add(k));
             let w = if W::UNIT {
                 one
-            } else if let Some([cu, su, cv, sv, ic]) = tukey {
-                let du = _mm256_add_ps(_mm256_set1_ps(cu), _mm256_mul_ps(_mm256_set1_ps(su), x));
+            } else if let Some([cu, su, tu, cv, sv, ic]) = tukey {
+                let slope = _mm256_add_ps(_mm256_set1_ps(su), _mm256_mul_ps(_mm256_set1_ps(tu), x));
+                let du = _mm256_add_ps(_mm256_set1_ps(cu), _mm256_mul_ps(slope, x));
                 let dv = _mm256_add_ps(_mm256_set1_ps(cv), _mm256_mul_ps(_mm256_set1_ps(sv), x));
                 let r = _mm256_add_ps(
                     _mm256_add_ps(_mm256_mul_ps(gx, du), _mm256_mul_ps(gy, dv)),
@@ -320,6 +353,17 @@ unsafe fn row_sums_avx2<W: RowWeight>(
                 acc[10 + 2 * q] = _mm256_add_ps(acc[10 + 2 * q], _mm256_mul_ps(p[3 + q], x));
             }
             acc[13] = _mm256_add_ps(acc[13], cnt);
+            if Q {
+                let x3 = _mm256_mul_ps(x2, x);
+                let x4 = _mm256_mul_ps(x2, x2);
+                for q in 0..3 {
+                    acc[14 + 2 * q] = _mm256_add_ps(acc[14 + 2 * q], _mm256_mul_ps(p[q], x3));
+                    acc[15 + 2 * q] = _mm256_add_ps(acc[15 + 2 * q], _mm256_mul_ps(p[q], x4));
+                }
+                for q in 0..2 {
+                    acc[20 + q] = _mm256_add_ps(acc[20 + q], _mm256_mul_ps(p[3 + q], x2));
+                }
+            }
             k += LANES;
         }
         for (o, a) in out.iter_mut().zip(acc.iter()) {
@@ -328,14 +372,14 @@ unsafe fn row_sums_avx2<W: RowWeight>(
             *o = lanes.iter().sum();
         }
     }
-    row_tail(&mut out, ix, iy, it, xs, thr2, &rw, full, n);
+    row_tail::<W, Q>(&mut out, ix, iy, it, xs, thr2, &rw, full, n);
     out
 }
 
 /// The samples `full..n` that do not fill a lane group, added to `out`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn row_tail<W: RowWeight>(
+fn row_tail<W: RowWeight, const Q: bool>(
     out: &mut RowSums,
     ix: &[f32],
     iy: &[f32],
@@ -362,6 +406,17 @@ fn row_tail<W: RowWeight>(
             out[10 + 2 * q] += p[3 + q] * x;
         }
         out[13] += if m > 0.0 { 1.0 } else { 0.0 };
+        if Q {
+            let x2 = x * x;
+            let (x3, x4) = (x2 * x, x2 * x2);
+            for q in 0..3 {
+                out[14 + 2 * q] += p[q] * x3;
+                out[15 + 2 * q] += p[q] * x4;
+            }
+            for q in 0..2 {
+                out[20 + q] += p[3 + q] * x2;
+            }
+        }
     }
 }
 
@@ -389,7 +444,39 @@ pub fn accumulate<S: SampleWeights>(
         // SAFETY: the CPU supports AVX2 (checked just above).
         return unsafe { accumulate_avx2(d, cam, threshold, roi, xs, weights) };
     }
-    accumulate_impl::<S, false>(d, cam, threshold, roi, xs, weights)
+    accumulate_impl::<S, false, false>(d, cam, threshold, roi, xs, weights)
+}
+
+/// [`accumulate`] for the quadratic planar model: also fills
+/// [`Moments::high`] (spatial moments of degree 3 and 4, temporal ones of
+/// degree 2), about 40% more work per sample.
+pub fn accumulate_quadratic<S: SampleWeights>(
+    d: &Derivatives,
+    cam: &Intrinsics,
+    threshold: f64,
+    roi: Roi,
+    xs: &[f32],
+    weights: &S,
+) -> Moments {
+    #[cfg(target_arch = "x86_64")]
+    if crate::motion::has_avx2() {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { accumulate_quadratic_avx2(d, cam, threshold, roi, xs, weights) };
+    }
+    accumulate_impl::<S, false, true>(d, cam, threshold, roi, xs, weights)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn accumulate_quadratic_avx2<S: SampleWeights>(
+    d: &Derivatives,
+    cam: &Intrinsics,
+    threshold: f64,
+    roi: Roi,
+    xs: &[f32],
+    weights: &S,
+) -> Moments {
+    accumulate_impl::<S, true, true>(d, cam, threshold, roi, xs, weights)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -402,11 +489,11 @@ unsafe fn accumulate_avx2<S: SampleWeights>(
     xs: &[f32],
     weights: &S,
 ) -> Moments {
-    accumulate_impl::<S, true>(d, cam, threshold, roi, xs, weights)
+    accumulate_impl::<S, true, false>(d, cam, threshold, roi, xs, weights)
 }
 
 #[inline(always)]
-fn accumulate_impl<S: SampleWeights, const AVX2: bool>(
+fn accumulate_impl<S: SampleWeights, const AVX2: bool, const Q: bool>(
     d: &Derivatives,
     cam: &Intrinsics,
     threshold: f64,
@@ -432,13 +519,13 @@ fn accumulate_impl<S: SampleWeights, const AVX2: bool>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: AVX2 is only true when called from `accumulate_avx2`.
         let s = if AVX2 {
-            unsafe { row_sums_avx2(rx, ry, rt, rxs, thr2, rw) }
+            unsafe { row_sums_avx2::<_, Q>(rx, ry, rt, rxs, thr2, rw) }
         } else {
-            row_sums(rx, ry, rt, rxs, thr2, rw)
+            row_sums::<_, Q>(rx, ry, rt, rxs, thr2, rw)
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let s = row_sums(rx, ry, rt, rxs, thr2, rw);
-        let s: [f64; 14] = s.map(|v| v as f64);
+        let s = row_sums::<_, Q>(rx, ry, rt, rxs, thr2, rw);
+        let s: [f64; 22] = s.map(|v| v as f64);
         for p in 0..3 {
             let (s0, s1, s2) = (s[3 * p], s[3 * p + 1], s[3 * p + 2]);
             let m = &mut mo.spatial[p];
@@ -457,8 +544,35 @@ fn accumulate_impl<S: SampleWeights, const AVX2: bool>(
             t[2] += y * s0;
         }
         count += s[13];
+        if Q {
+            let (y2, y3) = (y * y, y * y * y);
+            for p in 0..3 {
+                let (s0, s1, s2) = (s[3 * p], s[3 * p + 1], s[3 * p + 2]);
+                let (s3, s4) = (s[14 + 2 * p], s[15 + 2 * p]);
+                let m = &mut mo.high.spatial[p];
+                // x³, x²y, xy², y³, x⁴, x³y, x²y², xy³, y⁴
+                m[0] += s3;
+                m[1] += y * s2;
+                m[2] += y2 * s1;
+                m[3] += y3 * s0;
+                m[4] += s4;
+                m[5] += y * s3;
+                m[6] += y2 * s2;
+                m[7] += y3 * s1;
+                m[8] += y2 * y2 * s0;
+            }
+            for q in 0..2 {
+                let (s0, s1, s2) = (s[9 + 2 * q], s[10 + 2 * q], s[20 + q]);
+                let t = &mut mo.high.temporal[q];
+                // x², xy, y²
+                t[0] += s2;
+                t[1] += y * s1;
+                t[2] += y2 * s0;
+            }
+        }
     }
     mo.count = count.round() as usize;
+    mo.high.present = Q;
     mo
 }
 
@@ -510,6 +624,7 @@ impl Moments {
             params,
             pixels_used,
             condition,
+            quadratic: None,
         })
     }
 }

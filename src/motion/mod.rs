@@ -14,6 +14,12 @@
 //! 6. [`robust::RobustEstimator`] — coarse-to-fine, warped, IRLS with Tukey's
 //!    biweight (Odobez–Bouthemy, ref. [30]).
 //!
+//! Both affine estimators fit either the 6-parameter model of Eq. 11 (the
+//! report's, default) or, with [`EstimatorConfig::model`] =
+//! [`MotionModel::Quadratic`], the 8-parameter planar model of
+//! [`quadratic`], whose `a1 … a6` are not biased by the quadratic terms of
+//! the flow of an inclined plane (Eqs. 10, 12).
+//!
 //! [`Estimator`] chains them behind one interface and hands the control laws
 //! an [`Observation`] (or a typed [`Degeneracy`]); all its buffers are reused,
 //! so no allocation happens per pair once the first pair has been processed.
@@ -27,6 +33,7 @@ pub mod foe;
 pub mod io;
 pub mod normal_flow;
 pub mod pyramid;
+pub mod quadratic;
 pub mod report;
 pub mod robust;
 pub mod smooth;
@@ -34,11 +41,14 @@ pub mod synth;
 pub mod warp;
 
 #[cfg(test)]
+mod rendered_tests;
+#[cfg(test)]
 mod tests;
 
 pub use affine::{AffineFit, SolveLimits};
 pub use derivatives::Derivatives;
 pub use foe::FoeConfig;
+pub use quadratic::MotionModel;
 pub use report::{estimate_files, EstimateReport};
 pub use robust::RobustConfig;
 
@@ -69,6 +79,13 @@ pub enum Method {
 pub struct EstimatorConfig {
     /// What to estimate (default `affine`).
     pub method: Method,
+    /// Motion model of the `affine` and `robust` methods: `"affine"` (the
+    /// 6 parameters of Eq. 11, the report's choice; default) or
+    /// `"quadratic"` (the 8-parameter planar model: `a1 … a6` plus the
+    /// `q1, q2` of [`quadratic`], exact for the flow of a plane; use it when
+    /// the camera sees an inclined floor, where the affine `a1, a4` are
+    /// biased by `q1 <x²>`, `q2 <y²>`). Ignored by `foe`.
+    pub model: MotionModel,
     /// Samples whose smoothed gradient magnitude does not exceed this are
     /// ignored; gray levels per pixel (default 2).
     pub gradient_threshold: f64,
@@ -90,6 +107,7 @@ impl Default for EstimatorConfig {
     fn default() -> Self {
         Self {
             method: Method::Affine,
+            model: MotionModel::Affine,
             gradient_threshold: 2.0,
             cell: 4,
             min_pixels: 6,
@@ -153,6 +171,9 @@ pub struct Estimate {
     pub foe: Option<FoeObservation>,
     /// The affine parameters, focal units per unit time (affine methods).
     pub affine: Option<AffineParams>,
+    /// `[q1, q2]` of the quadratic planar model, focal units⁻¹ per unit time
+    /// (affine methods with [`MotionModel::Quadratic`]).
+    pub quadratic: Option<[f64; 2]>,
     /// Samples used by the chosen method (signs counted for the FOE).
     pub pixels_used: usize,
     /// Condition number of the normal equations (affine methods).
@@ -326,18 +347,26 @@ impl Estimator {
                     observation: Observation::Foe(f),
                     foe: Some(f),
                     affine: None,
+                    quadratic: None,
                     pixels_used: (counts.x_pos + counts.x_neg).min(counts.y_pos + counts.y_neg),
                     condition: None,
                 })
             }
             Method::Affine | Method::Robust => {
+                let quad = self.cfg.model == MotionModel::Quadratic;
                 let fit = if self.cfg.method == Method::Affine {
-                    affine::affine_ls(&self.deriv, &k, thr, self.cfg.limits(), &mut self.xs)?
+                    let (d, lim) = (&self.deriv, self.cfg.limits());
+                    if quad {
+                        quadratic::quadratic_ls(d, &k, thr, lim, &mut self.xs)?
+                    } else {
+                        affine::affine_ls(d, &k, thr, lim, &mut self.xs)?
+                    }
                 } else {
                     let fs = robust::FitSettings {
                         cell: self.cfg.cell,
                         threshold: thr,
                         limits: self.cfg.limits(),
+                        model: self.cfg.model,
                     };
                     let r = self
                         .robust
@@ -358,6 +387,7 @@ impl Estimator {
                     }),
                     foe: foe.ok().map(|f| f.0),
                     affine: Some(params),
+                    quadratic: fit.quadratic.map(|q| q.map(|v| v / frame_interval)),
                     pixels_used: fit.pixels_used,
                     condition: Some(fit.condition),
                 })

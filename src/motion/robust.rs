@@ -14,17 +14,24 @@
 //! [`RobustConfig::min_scale`]); then `θ ← θ + δ`. Samples whose warped cell
 //! may leave the image are excluded (a margin of the largest displacement).
 //! The weights of the final residuals at full resolution are the inlier mask.
+//!
+//! With [`MotionModel::Quadratic`] the same loop runs on the 8-parameter
+//! planar model of [`crate::motion::quadratic`] (warping, residuals and the
+//! normal equations all use it); the margin is then the largest displacement
+//! over a 9 × 9 grid of the image, which bounds it to within a small fraction
+//! of the quadratic terms.
 
 use crate::camera::Intrinsics;
 use crate::error::FieldError;
 use crate::image::GrayImage;
 use crate::motion::affine::{
-    accumulate, column_positions, AffineFit, Moments, Roi, RowWeight, SampleWeights, SolveLimits,
-    UnitWeights,
+    accumulate, accumulate_quadratic, column_positions, AffineFit, Moments, Roi, RowWeight,
+    SampleWeights, SolveLimits, UnitWeights,
 };
 use crate::motion::derivatives::{compute_derivatives, DerivativeScratch, Derivatives};
 use crate::motion::pyramid::{level_intrinsics, Pyramid};
-use crate::motion::warp::warp_affine_into;
+use crate::motion::quadratic::{quadratic_flow_at, MotionModel};
+use crate::motion::warp::{warp_affine_into, warp_quadratic_into};
 use crate::observation::{AffineParams, Degeneracy};
 
 /// Options of the robust estimator (scenario section `[estimator.robust]`).
@@ -130,15 +137,17 @@ pub fn tukey_weight(r: f32, c: f32) -> f32 {
 #[derive(Debug, Clone, Copy)]
 struct TukeyWeights {
     cam: Intrinsics,
-    delta: [f64; 6],
+    delta: [f64; 8],
     c: f32,
 }
 
-/// One row of [`TukeyWeights`]: `du = cu + su x`, `dv = cv + sv x` (pixels).
+/// One row of [`TukeyWeights`]: `du = cu + (su + tu x) x`, `dv = cv + sv x`
+/// (pixels; `tu = 0` for the affine model).
 #[derive(Debug, Clone, Copy)]
 struct TukeyRow {
     cu: f32,
     su: f32,
+    tu: f32,
     cv: f32,
     sv: f32,
     inv_c: f32,
@@ -147,23 +156,24 @@ struct TukeyRow {
 impl RowWeight for TukeyRow {
     #[inline(always)]
     fn weight(&self, x: f32, ix: f32, iy: f32, it: f32) -> f32 {
-        let r = ix * (self.cu + self.su * x) + iy * (self.cv + self.sv * x) + it;
+        let r = ix * (self.cu + (self.su + self.tu * x) * x) + iy * (self.cv + self.sv * x) + it;
         let u = r * self.inv_c;
         let t = (1.0 - u * u).max(0.0);
         t * t
     }
-    fn tukey_coefficients(&self) -> Option<[f32; 5]> {
-        Some([self.cu, self.su, self.cv, self.sv, self.inv_c])
+    fn tukey_coefficients(&self) -> Option<[f32; 6]> {
+        Some([self.cu, self.su, self.tu, self.cv, self.sv, self.inv_c])
     }
 }
 
 impl SampleWeights for TukeyWeights {
     type Row = TukeyRow;
     fn row(&self, _j: usize, y: f64) -> TukeyRow {
-        let (cu, su, cv, sv) = row_disp(&self.cam, &self.delta, y);
+        let (cu, su, tu, cv, sv) = row_disp(&self.cam, &self.delta, y);
         TukeyRow {
             cu,
             su,
+            tu,
             cv,
             sv,
             inv_c: 1.0 / self.c,
@@ -181,6 +191,8 @@ pub struct FitSettings {
     pub threshold: f64,
     /// Limits that turn a fit into a degeneracy.
     pub limits: SolveLimits,
+    /// The motion model fitted.
+    pub model: MotionModel,
 }
 
 /// Buffers and state of the robust estimator (all reused between pairs).
@@ -204,14 +216,25 @@ fn residual(ix: f32, iy: f32, it: f32, du: f32, dv: f32) -> f32 {
 }
 
 /// Per-row coefficients of the displacement (level pixels per frame) of an
-/// increment `δ` (focal units): `du = cu + su x`, `dv = cv + sv x`.
+/// increment `δ = (a1 … a6, q1, q2)` (focal units; `q = 0` for the affine
+/// model, which leaves the affine coefficients bit for bit):
+/// `du = cu + (su + tu x) x`, `dv = cv + sv x`.
 #[inline(always)]
-fn row_disp(cam: &Intrinsics, d: &[f64; 6], y: f64) -> (f32, f32, f32, f32) {
+fn row_disp(cam: &Intrinsics, d: &[f64; 8], y: f64) -> (f32, f32, f32, f32, f32) {
     (
         (cam.fx * (d[0] + d[2] * y)) as f32,
-        (cam.fx * d[1]) as f32,
-        (cam.fy * (d[3] + d[5] * y)) as f32,
-        (cam.fy * d[4]) as f32,
+        (cam.fx * (d[1] + d[7] * y)) as f32,
+        (cam.fx * d[6]) as f32,
+        (cam.fy * (d[3] + d[5] * y + d[7] * y * y)) as f32,
+        (cam.fy * (d[4] + d[6] * y)) as f32,
+    )
+}
+
+/// The affine part and the quadratic part of a parameter vector.
+fn split(t: &[f64; 8]) -> (AffineParams, [f64; 2]) {
+    (
+        AffineParams([t[0], t[1], t[2], t[3], t[4], t[5]]),
+        [t[6], t[7]],
     )
 }
 
@@ -255,14 +278,16 @@ impl RobustEstimator {
             cell,
             threshold,
             limits,
+            model,
         } = *fit;
+        let quad = model == MotionModel::Quadratic;
         let n_levels = Self::usable_levels(s0.width, s0.height, cfg);
         self.pyr0.build(s0, n_levels);
         self.pyr1.build(s1, n_levels);
-        let mut theta = [0f64; 6];
+        let mut theta = [0f64; 8];
         let mut last: Result<AffineFit, Degeneracy> = Err(Degeneracy::NoTexture { pixels_used: 0 });
         let mut scale = f32::INFINITY;
-        let mut final_state: Option<(Roi, [f64; 6])> = None;
+        let mut final_state: Option<(Roi, [f64; 8])> = None;
         for level in (0..n_levels).rev() {
             let k = level_intrinsics(cam, level);
             if level == 0 {
@@ -274,12 +299,12 @@ impl RobustEstimator {
                 cfg.iterations
             };
             for _ in 0..iterations {
-                let dmax = warp_affine_into(
-                    self.pyr1.level(level),
-                    &k,
-                    &AffineParams(theta),
-                    &mut self.warped,
-                );
+                let (ta, tq) = split(&theta);
+                let dmax = if quad {
+                    warp_quadratic_into(self.pyr1.level(level), &k, &ta, tq, &mut self.warped)
+                } else {
+                    warp_affine_into(self.pyr1.level(level), &k, &ta, &mut self.warped)
+                };
                 if !compute_derivatives(
                     self.pyr0.level(level),
                     &self.warped,
@@ -293,15 +318,23 @@ impl RobustEstimator {
                 }
                 column_positions(&self.deriv, &k, &mut self.xs);
                 let roi = Roi::inset(&self.deriv, dmax.ceil() as usize + 1);
-                let mut delta = [0f64; 6];
+                let mut delta = [0f64; 8];
                 let mut fit = None;
                 for _ in 0..cfg.irls_iterations {
                     scale = self.robust_scale(&k, threshold, roi, &delta, cfg);
                     let c = (cfg.tukey_c as f32) * scale;
-                    let mo = self.weighted_moments(&k, threshold, roi, &delta, c);
-                    match mo.solve(&k, limits) {
+                    let mo = self.weighted_moments(&k, threshold, roi, &delta, c, quad);
+                    let solved = if quad {
+                        mo.solve_quadratic(&k, limits)
+                    } else {
+                        mo.solve(&k, limits)
+                    };
+                    match solved {
                         Ok(f) => {
-                            delta = f.params.0;
+                            delta[..6].copy_from_slice(&f.params.0);
+                            if let Some(q) = f.quadratic {
+                                delta[6..].copy_from_slice(&q);
+                            }
                             fit = Some(f);
                         }
                         Err(e) => {
@@ -319,8 +352,10 @@ impl RobustEstimator {
                 for (t, d) in theta.iter_mut().zip(delta.iter()) {
                     *t += d;
                 }
+                let (ta, tq) = split(&theta);
                 last = Ok(AffineFit {
-                    params: AffineParams(theta),
+                    params: ta,
+                    quadratic: quad.then_some(tq),
                     ..f
                 });
                 final_state = Some((roi, delta));
@@ -354,7 +389,7 @@ impl RobustEstimator {
         k: &Intrinsics,
         threshold: f64,
         roi: Roi,
-        delta: &[f64; 6],
+        delta: &[f64; 8],
         cfg: &RobustConfig,
     ) -> f32 {
         let d = &self.deriv;
@@ -368,7 +403,7 @@ impl RobustEstimator {
         let mut idx = 0usize;
         for j in roi.j0..roi.j1 {
             let y = (j as f64 + off - k.cy) / k.fy;
-            let (cu, su, cv, sv) = row_disp(k, delta, y);
+            let (cu, su, tu, cv, sv) = row_disp(k, delta, y);
             let base = j * d.width;
             let mut i = roi.i0 + (idx % stride);
             while i < roi.i1 {
@@ -376,7 +411,7 @@ impl RobustEstimator {
                 let (gx, gy) = (d.ix[s], d.iy[s]);
                 if gx * gx + gy * gy > thr2 {
                     let x = self.xs[i];
-                    let r = residual(gx, gy, d.it[s], cu + su * x, cv + sv * x);
+                    let r = residual(gx, gy, d.it[s], cu + (su + tu * x) * x, cv + sv * x);
                     self.absres.push(r.abs());
                 }
                 i += stride;
@@ -404,18 +439,27 @@ impl RobustEstimator {
         k: &Intrinsics,
         threshold: f64,
         roi: Roi,
-        delta: &[f64; 6],
+        delta: &[f64; 8],
         c: f32,
+        quad: bool,
     ) -> Moments {
-        if !c.is_finite() {
-            return accumulate(&self.deriv, k, threshold, roi, &self.xs, &UnitWeights);
+        let d = &self.deriv;
+        match (c.is_finite(), quad) {
+            (false, false) => accumulate(d, k, threshold, roi, &self.xs, &UnitWeights),
+            (false, true) => accumulate_quadratic(d, k, threshold, roi, &self.xs, &UnitWeights),
+            (true, q) => {
+                let w = TukeyWeights {
+                    cam: *k,
+                    delta: *delta,
+                    c,
+                };
+                if q {
+                    accumulate_quadratic(d, k, threshold, roi, &self.xs, &w)
+                } else {
+                    accumulate(d, k, threshold, roi, &self.xs, &w)
+                }
+            }
         }
-        let w = TukeyWeights {
-            cam: *k,
-            delta: *delta,
-            c,
-        };
-        accumulate(&self.deriv, k, threshold, roi, &self.xs, &w)
     }
 
     /// Stores the Tukey weights of the residuals of the increment `delta`
@@ -426,7 +470,7 @@ impl RobustEstimator {
         k: &Intrinsics,
         threshold: f64,
         roi: Roi,
-        delta: &[f64; 6],
+        delta: &[f64; 8],
         c: f32,
     ) {
         let d = &self.deriv;
@@ -435,13 +479,13 @@ impl RobustEstimator {
         let off = d.offset();
         for j in roi.j0..roi.j1 {
             let y = (j as f64 + off - k.cy) / k.fy;
-            let (cu, su, cv, sv) = row_disp(k, delta, y);
+            let (cu, su, tu, cv, sv) = row_disp(k, delta, y);
             for i in roi.i0..roi.i1 {
                 let s = j * d.width + i;
                 let (gx, gy) = (d.ix[s], d.iy[s]);
                 if gx * gx + gy * gy > thr2 {
                     let x = self.xs[i];
-                    let r = residual(gx, gy, d.it[s], cu + su * x, cv + sv * x);
+                    let r = residual(gx, gy, d.it[s], cu + (su + tu * x) * x, cv + sv * x);
                     self.weights.data[s] = if c.is_finite() {
                         tukey_weight(r, c)
                     } else {
@@ -455,13 +499,13 @@ impl RobustEstimator {
 
 /// Largest displacement (pixels of the level of `k`) of an increment at the
 /// image corners.
-fn corner_motion_px(k: &Intrinsics, d: &[f64; 6]) -> f64 {
-    let a = AffineParams(*d);
+fn corner_motion_px(k: &Intrinsics, d: &[f64; 8]) -> f64 {
+    let (a, q) = split(d);
     let (x0, x1, y0, y1) = k.focal_bounds();
     [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
         .iter()
         .map(|&(x, y)| {
-            let (u, v) = a.flow_at(crate::camera::FocalPoint::new(x, y));
+            let (u, v) = quadratic_flow_at(&a, q, crate::camera::FocalPoint::new(x, y));
             (k.fx * u).hypot(k.fy * v)
         })
         .fold(0.0, f64::max)

@@ -545,6 +545,7 @@ fn timing_per_stage() {
             cell: 4,
             threshold: 2.0,
             limits: cfg.limits(),
+            model: MotionModel::Affine,
         };
         let t_rob = time(&mut || {
             let _ = rob.estimate(&s0, &s1, &k, &fs, &cfg.robust);
@@ -571,6 +572,29 @@ fn timing_per_stage() {
         let t_all_rob = time(&mut || {
             let _ = er.estimate(&f0, &f1, 1.0, PanTilt::ZERO);
         });
+        let t_qls = time(&mut || {
+            let _ = quadratic::quadratic_ls(&d, &k, 2.0, cfg.limits(), &mut xs);
+        });
+        let fsq = robust::FitSettings {
+            model: MotionModel::Quadratic,
+            ..fs
+        };
+        let t_qrob = time(&mut || {
+            let _ = rob.estimate(&s0, &s1, &k, &fsq, &cfg.robust);
+        });
+        let mut eq = Estimator::new(
+            k,
+            EstimatorConfig {
+                method: Method::Affine,
+                model: MotionModel::Quadratic,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let t_all_qls = time(&mut || {
+            let _ = eq.estimate(&f0, &f1, 1.0, PanTilt::ZERO);
+        });
+        eprintln!("{w}x{h}: quadratic LS {t_qls:.3} ms, quadratic robust {t_qrob:.3}, Estimator quadratic LS {t_all_qls:.3}");
         eprintln!(
             "{w}x{h}: smooth(2 frames) {t_smooth:.3} ms, derivatives {t_der:.3}, foe {t_foe:.3}, affine LS {t_ls:.3}, robust {t_rob:.3}; Estimator affine {t_all_ls:.3}, Estimator robust {t_all_rob:.3}"
         );

@@ -120,6 +120,115 @@ fn warp_impl(src: &GrayImage, cam: &Intrinsics, a: &AffineParams, out: &mut Gray
     dmax
 }
 
+/// Writes `out(p) = src(p + d(p))` for the quadratic planar model
+/// `(a, q)` of [`crate::motion::quadratic`] (focal units per frame, centred on
+/// the principal point). Bilinear, clamped to the border like
+/// [`warp_affine_into`]. Returns the largest displacement (pixels) over a
+/// 9 × 9 grid spanning the image (corners and edges included). `out` is reused.
+pub fn warp_quadratic_into(
+    src: &GrayImage,
+    cam: &Intrinsics,
+    a: &AffineParams,
+    q: [f64; 2],
+    out: &mut GrayImage,
+) -> f64 {
+    let (w, h) = (src.width, src.height);
+    out.reset(w, h);
+    if w == 0 || h == 0 || src.data.len() != w * h {
+        return 0.0;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if crate::motion::has_avx2() {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { warp_quadratic_avx2(src, cam, a, q, out) };
+    }
+    warp_quadratic_impl(src, cam, a, q, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn warp_quadratic_avx2(
+    src: &GrayImage,
+    cam: &Intrinsics,
+    a: &AffineParams,
+    q: [f64; 2],
+    out: &mut GrayImage,
+) -> f64 {
+    warp_quadratic_impl(src, cam, a, q, out)
+}
+
+#[inline(always)]
+fn warp_quadratic_impl(
+    src: &GrayImage,
+    cam: &Intrinsics,
+    a: &AffineParams,
+    q: [f64; 2],
+    out: &mut GrayImage,
+) -> f64 {
+    let (w, h) = (src.width, src.height);
+    let p = a.0;
+    let (fx, fy) = (cam.fx, cam.fy);
+    let mut dmax: f64 = 0.0;
+    for gj in 0..9 {
+        for gi in 0..9 {
+            let (u, v) = (w as f64 * gi as f64 / 8.0, h as f64 * gj as f64 / 8.0);
+            let f = crate::camera::FocalPoint::new((u - cam.cx) / fx, (v - cam.cy) / fy);
+            let (du, dv) = crate::motion::quadratic::quadratic_flow_at(a, q, f);
+            dmax = dmax.max((fx * du).hypot(fy * dv));
+        }
+    }
+    let (umax, vmax) = ((w - 1) as f32, (h - 1) as f32);
+    let x0 = (0.5 - cam.cx) / fx;
+    let data = &src.data;
+    for j in 0..h {
+        let y = (j as f64 + 0.5 - cam.cy) / fy;
+        // du(i) = du0 + s1 i + s2 i², dv(i) = dv0 + t1 i (pixels, column i).
+        let (ca, cb) = (p[0] + p[2] * y, p[1] + q[1] * y);
+        let (cc, cd) = (p[3] + p[5] * y + q[1] * y * y, p[4] + q[0] * y);
+        let du0 = (fx * (ca + cb * x0 + q[0] * x0 * x0)) as f32;
+        let s1 = (cb + 2.0 * q[0] * x0) as f32;
+        let s2 = (q[0] / fx) as f32;
+        let dv0 = (fy * (cc + cd * x0)) as f32;
+        let t1 = (fy * cd / fx) as f32;
+        let by = j as f32 + dv0;
+        let o = &mut out.data[j * w..(j + 1) * w];
+        const G: usize = 8;
+        let mut i0 = 0;
+        while i0 + G <= w {
+            let mut qx = [0f32; G];
+            let mut qy = [0f32; G];
+            for l in 0..G {
+                let fi = (i0 + l) as f32;
+                qx[l] = fi + du0 + (s1 + s2 * fi) * fi;
+                qy[l] = by + t1 * fi;
+            }
+            let inside =
+                (0..G).all(|l| qx[l] >= 0.0 && qy[l] >= 0.0 && qx[l] < umax && qy[l] < vmax);
+            if inside {
+                for l in 0..G {
+                    let (xi, yi) = (qx[l] as i32, qy[l] as i32);
+                    let (tx, ty) = (qx[l] - xi as f32, qy[l] - yi as f32);
+                    let k = yi as usize * w + xi as usize;
+                    let (a, b, c, d) = (data[k], data[k + 1], data[k + w], data[k + w + 1]);
+                    let top = a + tx * (b - a);
+                    let bot = c + tx * (d - c);
+                    o[i0 + l] = top + ty * (bot - top);
+                }
+            } else {
+                for l in 0..G {
+                    o[i0 + l] = sample_clamped(data, w, h, qx[l], qy[l]);
+                }
+            }
+            i0 += G;
+        }
+        for (i, oi) in o.iter_mut().enumerate().skip(i0) {
+            let fi = i as f32;
+            *oi = sample_clamped(data, w, h, fi + du0 + (s1 + s2 * fi) * fi, by + t1 * fi);
+        }
+    }
+    dmax
+}
+
 /// Bilinear sample at index coordinates `(qx, qy)` clamped to the image.
 #[inline(always)]
 fn sample_clamped(data: &[f32], w: usize, h: usize, qx: f32, qy: f32) -> f32 {
@@ -165,6 +274,13 @@ mod tests {
         let mut out = GrayImage::default();
         let dmax = warp_affine_into(&src, &cam, &a, &mut out);
         assert!(dmax > 0.5 && dmax < 1.0, "dmax {dmax}");
+        // The quadratic warp with q = 0 agrees with the affine one.
+        let mut outq = GrayImage::default();
+        let dq = warp_quadratic_into(&src, &cam, &a, [0.0; 2], &mut outq);
+        assert!((dq - dmax).abs() < 1e-9, "{dq} vs {dmax}");
+        for (x, y) in out.data.iter().zip(&outq.data) {
+            assert!((x - y).abs() < 1e-3);
+        }
         for j in 2..8 {
             for i in 2..18 {
                 let (u, v) = (i as f64 + 0.5, j as f64 + 0.5);
@@ -172,6 +288,20 @@ mod tests {
                 let dv = -0.25 + 0.01 * (v - 5.0);
                 let want = 2.0 * (i as f64 + du) + 3.0 * (j as f64 + dv);
                 assert!((out.get(i, j) as f64 - want).abs() < 1e-3, "({i},{j})");
+            }
+        }
+        // A quadratic field on the ramp: out = 2 (i + du) + 3 (j + dv).
+        let q = [0.05, -0.08];
+        warp_quadratic_into(&src, &cam, &a, q, &mut outq);
+        for j in 2..8 {
+            for i in 2..18 {
+                let f = cam.to_focal(crate::camera::PixelPoint {
+                    u: i as f64 + 0.5,
+                    v: j as f64 + 0.5,
+                });
+                let (du, dv) = crate::motion::quadratic::quadratic_flow_at(&a, q, f);
+                let want = 2.0 * (i as f64 + 50.0 * du) + 3.0 * (j as f64 + 40.0 * dv);
+                assert!((outq.get(i, j) as f64 - want).abs() < 1e-3, "q ({i},{j})");
             }
         }
     }

@@ -13,6 +13,8 @@
 //! | `world/camera/image/normal_flow` | subsampled normal-flow arrows (pixels, ×10) |
 //! | `world/camera/image/foe`, `…/foe_true` | FOE estimate and truth (pixels) |
 //! | `world/translation`, `world/optical_axis` | arrows from the camera centre |
+//! | `detection/segmentation` | the image with moving pixels gray (Fig. 16), region boxes and labels |
+//! | `plots/detection/{iou,false_positive_fraction}` | detection metrics |
 
 use super::Recorder;
 use crate::camera::{FocalPoint, Intrinsics, Pose};
@@ -167,6 +169,33 @@ impl Recorder {
                 .with_colors([color]);
             let _ = self.stream().log(path, &a);
         }
+    }
+
+    /// Logs the segmentation image (moving pixels gray, Fig. 16), the region
+    /// boxes with their motion type, and the detection metrics as series.
+    pub fn log_segmentation(
+        &self,
+        k: &Intrinsics,
+        image_u8: &[u8],
+        regions: &[crate::detect::Region],
+        m: &crate::detect::DetectionMetrics,
+    ) {
+        let img = rerun::Image::from_l8(image_u8.to_vec(), [k.width as u32, k.height as u32]);
+        let _ = self.stream().log("detection/segmentation", &img);
+        let boxes = rerun::Boxes2D::from_mins_and_sizes(
+            regions.iter().map(|r| [r.bbox[0] as f32, r.bbox[1] as f32]),
+            regions.iter().map(|r| [(r.bbox[2] - r.bbox[0]) as f32, (r.bbox[3] - r.bbox[1]) as f32]),
+        )
+        .with_labels(regions.iter().map(|r| r.motion.label()))
+        .with_colors([[255, 80, 80]]);
+        let _ = self.stream().log("detection/segmentation/regions", &boxes);
+        if let Some(iou) = m.iou {
+            let _ = self.stream().log("plots/detection/iou", &rerun::Scalars::single(iou));
+        }
+        let _ = self.stream().log(
+            "plots/detection/false_positive_fraction",
+            &rerun::Scalars::single(m.false_positive_fraction),
+        );
     }
 
     /// Logs a joint-state time series value.

@@ -26,6 +26,7 @@ pub mod clip;
 pub mod flow;
 pub mod frame;
 pub mod raster;
+pub mod surface;
 pub mod texture;
 
 pub use flow::{exact_flow, point_flow, FlowField};
@@ -80,6 +81,7 @@ struct Tri {
     tex: u8,
     contrast: f32,
     id: u16,
+    surf: u32,
 }
 
 /// The moving box's geometry in its local frame.
@@ -191,6 +193,7 @@ impl Renderer {
         let mut world = Vec::new();
         let mut tris = Vec::new();
         let mut boxg = BoxGeom::default();
+        let mut next_surf = 0u32;
         for m in scene.triangle_meshes() {
             let (tex, spec, seed) = match m.object_id {
                 0 => (0u8, scene.floor.texture, 0u64),
@@ -230,7 +233,7 @@ impl Renderer {
                 };
                 continue;
             }
-            push_mesh(
+            next_surf = push_mesh(
                 &m,
                 &mut world,
                 &mut tris,
@@ -239,6 +242,7 @@ impl Renderer {
                 light,
                 ambient,
                 uv,
+                next_surf,
             );
         }
         let base = world.len() as u32;
@@ -246,12 +250,20 @@ impl Renderer {
             .moving_box
             .map(|b| b.texture.contrast as f32)
             .unwrap_or(0.0);
-        for t in &boxg.tris {
+        let box_attrs: Vec<[f32; surface::ATTRS]> = (0..boxg.pos.len())
+            .map(|i| {
+                let (t, n) = (boxg.uv[i], boxg.nrm[i]);
+                [t[0], t[1], n[0], n[1], n[2]]
+            })
+            .collect();
+        let (surfs, _) = surface::surface_ids(&boxg.pos, &box_attrs, &boxg.tris, next_surf);
+        for (t, &surf) in boxg.tris.iter().zip(&surfs) {
             tris.push(Tri {
                 v: [t[0] + base, t[1] + base, t[2] + base],
                 tex: 2,
                 contrast,
                 id: MOVING_BOX_ID,
+                surf,
             });
         }
         if tris.is_empty() {
@@ -387,6 +399,7 @@ impl Renderer {
                     t.tex,
                     t.contrast,
                     t.id,
+                    t.surf,
                 ) {
                     self.setups.push(s);
                 }
@@ -406,6 +419,7 @@ impl Renderer {
                     t.tex,
                     t.contrast,
                     t.id,
+                    t.surf,
                 ) {
                     self.setups.push(s);
                 }
@@ -490,50 +504,42 @@ impl Renderer {
         let sh = Shading {
             textures: &self.textures,
             lod_bias: self.lod_bias,
+            background: BACKGROUND_GRAY,
         };
-        let inv = 1.0 / S as f32;
         for ty in 0..h.div_ceil(TILE) {
             for tx in 0..tiles_x {
                 let t = ty * tiles_x + tx;
                 let (x0, y0) = (tx * TILE, ty * TILE);
                 let (tw, th) = (TILE.min(w - x0), TILE.min(h - y0));
-                self.tile.clear(BACKGROUND_ID, BACKGROUND_GRAY);
+                self.tile.clear(BACKGROUND_ID);
                 let start = self.bin_start[t] as usize;
                 let items = &self.bin_items[start..start + self.bin_count[t] as usize];
-                let (x0, y0, tw, th) = (x0 as i32, y0 as i32, tw as i32, th as i32);
                 // Pass 1: coverage and depth of every sample; pass 2: shade
                 // each pixel once per triangle that owns one of its samples.
                 for &item in items {
                     let (i, full) = (item & !FULL_TILE, item & FULL_TILE != 0);
-                    let st = &self.setups[i as usize];
-                    raster::cover_tile::<S>(st, i, x0, y0, tw, th, offsets, full, &mut self.tile);
-                }
-                for &item in items {
-                    let (i, full) = (item & !FULL_TILE, item & FULL_TILE != 0);
-                    let st = &self.setups[i as usize];
-                    raster::shade_tile::<S>(
-                        st,
-                        i,
-                        x0,
-                        y0,
-                        tw,
-                        th,
+                    raster::cover_tile::<S>(
+                        &self.setups[i as usize],
+                        x0 as i32,
+                        y0 as i32,
+                        tw as i32,
+                        th as i32,
                         offsets,
                         full,
                         &mut self.tile,
-                        &sh,
                     );
                 }
-                let (x0, y0, tw, th) = (x0 as usize, y0 as usize, tw as usize, th as usize);
+                if std::env::var_os("NOSHADE").is_none() { raster::shade_tile::<S>(tw, th, &mut self.tile, &sh); }
                 for j in 0..th {
                     let dst = (y0 + j) * w + x0;
-                    for i in 0..tw {
-                        let p = j * TILE + i;
-                        let sum: f32 = self.tile.scol[p * S..p * S + S].iter().sum();
-                        frame.gray.data[dst + i] = sum * inv;
-                        let q = self.tile.cq[p];
-                        frame.depth.data[dst + i] = if q > 0.0 { 1.0 / q } else { 0.0 };
-                        frame.ids[dst + i] = self.tile.cid[p];
+                    let src = j * TILE;
+                    frame.gray.data[dst..dst + tw].copy_from_slice(&self.tile.gray[src..src + tw]);
+                    frame.ids[dst..dst + tw].copy_from_slice(&self.tile.cid[src..src + tw]);
+                    for (d, &q) in frame.depth.data[dst..dst + tw]
+                        .iter_mut()
+                        .zip(&self.tile.cq[src..src + tw])
+                    {
+                        *d = if q > 0.0 { 1.0 / q } else { 0.0 };
                     }
                 }
             }
@@ -541,6 +547,9 @@ impl Renderer {
     }
 }
 
+/// Appends a static mesh (world frame) to the renderer's geometry, its
+/// triangles numbered into surfaces from `first_surf`; returns the next free
+/// surface id.
 #[allow(clippy::too_many_arguments)]
 fn push_mesh(
     m: &MeshData,
@@ -551,7 +560,8 @@ fn push_mesh(
     light: [f32; 3],
     ambient: f32,
     uv: impl Fn([f32; 2]) -> [f32; 2],
-) {
+    first_surf: u32,
+) -> u32 {
     let base = world.len() as u32;
     for i in 0..m.positions.len() {
         let t = uv(m.surface_m[i]);
@@ -562,14 +572,21 @@ fn push_mesh(
             s: m.gray[i] * lambert(m.normals[i], light, ambient),
         });
     }
-    for t in &m.triangles {
+    let attrs: Vec<[f32; surface::ATTRS]> = world[base as usize..]
+        .iter()
+        .map(|v| [v.u, v.v, v.s, 0.0, 0.0])
+        .collect();
+    let (surfs, next) = surface::surface_ids(&m.positions, &attrs, &m.triangles, first_surf);
+    for (t, &surf) in m.triangles.iter().zip(&surfs) {
         tris.push(Tri {
             v: [t[0] + base, t[1] + base, t[2] + base],
             tex,
             contrast,
             id: m.object_id,
+            surf,
         });
     }
+    next
 }
 
 /// Renders one frame of `scene` as 8-bit gray (row-major, `k.width × k.height`):

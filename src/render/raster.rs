@@ -1,16 +1,23 @@
-//! Triangle setup and tiled rasterization with multisampled coverage.
+//! Triangle setup and tiled, deferred rasterization with multisampled coverage.
 //!
 //! The image is processed in [`TILE`]×[`TILE`] tiles whose sample buffers stay
-//! in cache. Per triangle and tile, every pixel of each row's conservative
-//! span is tested with exact edge functions:
-//! - at the pixel centre, for the depth and object-id buffers (ground truth
-//!   at `(i + 0.5, j + 0.5)`);
-//! - at `S` colour samples (1 = centre, 4 = rotated grid), each with its own
-//!   depth; the shaded colour, computed once per pixel and triangle at the
-//!   pixel centre (perspective-correct texture coordinates, trilinear mip
-//!   level from the analytic derivatives of the texture coordinates), is
-//!   written to the covered samples. The pixel value is the mean of its
-//!   samples, which anti-aliases silhouettes.
+//! in cache, in two passes per tile:
+//! 1. coverage ([`cover_tile`]): per triangle binned to the tile, every pixel
+//!    of each row's conservative span is tested with exact edge functions
+//!    - at the pixel centre, for the depth and object-id buffers (ground
+//!      truth at `(i + 0.5, j + 0.5)`);
+//!    - at `S` colour samples (1 = centre, 4 = rotated grid), each with its
+//!      own depth and owner (the triangle's slot in the tile).
+//!
+//!    Pixels whose centre and samples are all inside (most of them) skip the
+//!    edge tests, and triangles covering a whole tile skip the span setup;
+//! 2. shading ([`shade_tile`]): each pixel is shaded once per triangle owning
+//!    one of its samples — at the pixel centre, perspective-correct texture
+//!    coordinates, trilinear mip level from the analytic derivatives of the
+//!    texture coordinates once per triangle and row — and its value is the
+//!    mean of its samples' colours, which anti-aliases silhouettes. Runs of
+//!    pixels wholly owned by one triangle (the interior) are shaded
+//!    [`LANES`] at a time with vectorised arithmetic; nothing hidden is shaded.
 //!
 //! Edge functions are evaluated directly (not incrementally) with
 //! sign-symmetric formulas, so a shared edge gives exactly opposite values in
@@ -18,7 +25,7 @@
 //! `q = 1/z` (affine in screen space; larger = nearer).
 
 use super::clip::CamVert;
-use super::texture::{fast_log2, MipTexture, LANES};
+use super::texture::{fast_log2, Levels, MipTexture, LANES};
 
 /// Tile side in pixels.
 pub const TILE: usize = 32;
@@ -46,6 +53,8 @@ pub struct Setup {
     pub contrast: f32,
     /// Object id.
     pub id: u16,
+    /// Surface id (see [`super::surface`]).
+    pub surf: u32,
 }
 
 /// Projects a camera-space triangle and builds its setup; `None` when it is
@@ -59,6 +68,7 @@ pub fn setup(
     tex: u8,
     contrast: f32,
     id: u16,
+    surf: u32,
 ) -> Option<Setup> {
     let [fx, fy, cx, cy] = k;
     let mut x = [0f32; 3];
@@ -119,7 +129,31 @@ pub fn setup(
         tex,
         contrast,
         id,
+        surf,
     })
+}
+
+/// Owner of an uncovered sample.
+pub const NO_TRI: u32 = u32::MAX;
+
+/// Bin-item flag: the triangle covers the whole tile (see [`classify`]).
+pub const FULL_TILE: u32 = 1 << 31;
+
+/// What the shading pass needs of one triangle in one tile.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Slot {
+    /// Tile-local planes `p0 + px x + py y` of q = 1/z, u q, v q, s q.
+    planes: [[f32; 3]; 4],
+    /// Texture index.
+    tex: u8,
+    /// Texture contrast.
+    contrast: f32,
+    /// Surface id.
+    surf: u32,
+    /// Row whose mip levels are in `lv` (−1 = none yet).
+    lv_row: i32,
+    /// Mip levels of row `lv_row`.
+    lv: Levels,
 }
 
 /// Sample buffers of one tile.
@@ -131,14 +165,13 @@ pub struct TileBuf {
     pub cid: Vec<u16>,
     /// Per-sample q.
     pub sq: Vec<f32>,
-    /// Per-sample index of the nearest setup ([`NO_TRI`] = none).
+    /// Per-sample owner: slot of the nearest triangle ([`NO_TRI`] = none).
     pub sid: Vec<u32>,
-    /// Per-sample colour.
-    pub scol: Vec<f32>,
+    /// Pixel gray levels (written by the shading pass).
+    pub gray: Vec<f32>,
+    /// The triangles binned to the tile, by slot.
+    pub slots: Vec<Slot>,
 }
-
-/// Sample owner of an uncovered sample.
-pub const NO_TRI: u32 = u32::MAX;
 
 impl TileBuf {
     /// Buffers for `samples` colour samples per pixel.
@@ -148,17 +181,18 @@ impl TileBuf {
             cid: vec![0; TILE * TILE],
             sq: vec![0.0; TILE * TILE * samples],
             sid: vec![NO_TRI; TILE * TILE * samples],
-            scol: vec![0.0; TILE * TILE * samples],
+            gray: vec![0.0; TILE * TILE],
+            slots: Vec::with_capacity(256),
         }
     }
 
-    /// Clears to "no surface" with the given background id and gray.
-    pub fn clear(&mut self, bg_id: u16, bg_gray: f32) {
+    /// Clears to "no surface" with the given background id.
+    pub fn clear(&mut self, bg_id: u16) {
         self.cq.fill(0.0);
         self.cid.fill(bg_id);
         self.sq.fill(0.0);
         self.sid.fill(NO_TRI);
-        self.scol.fill(bg_gray);
+        self.slots.clear();
     }
 }
 
@@ -168,16 +202,16 @@ pub struct Shading<'a> {
     pub textures: &'a [MipTexture],
     /// Level-of-detail bias (log2 of the footprint scale).
     pub lod_bias: f32,
+    /// Gray level of samples that see no surface.
+    pub background: f32,
 }
-
-/// Bin-item flag: the triangle covers the whole tile (see [`classify`]).
-pub const FULL_TILE: u32 = 1 << 31;
 
 /// How triangle `t` meets the pixel rectangle `[x0, x1) × [y0, y1)`:
 /// `None` when no pixel centre or sample of it can be inside, `Some(true)`
-/// when every pixel centre and sample is inside (with a margin of 1/8 pixel
-/// times the edge's gradient, far above the rounding of the tile-local
-/// edge functions), `Some(false)` otherwise.
+/// when every pixel centre and sample is inside (each at least 1/8 pixel
+/// inside the rectangle, so with a margin of 1/8 pixel times the edge's
+/// gradient, far above the rounding of the tile-local edge functions),
+/// `Some(false)` otherwise.
 pub fn classify(t: &Setup, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<bool> {
     let mut full = true;
     for [a, b, c] in t.edge {
@@ -191,35 +225,34 @@ pub fn classify(t: &Setup, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<bool> {
     Some(full)
 }
 
-/// `floor(x)` for |x| < 2³¹ without a libm call.
+/// `floor(x)` for |x| < 2²² (larger values stay far outside any tile).
 #[inline(always)]
 fn floorf(x: f32) -> f32 {
-    let i = x as i32 as f32;
-    if x < i {
-        i - 1.0
+    const MAGIC: f32 = 12_582_912.0; // 1.5 · 2²³
+    let x = x.max(-4.0e6).min(4.0e6);
+    let r = (x + MAGIC) - MAGIC;
+    if r > x {
+        r - 1.0
     } else {
-        i
+        r
     }
 }
 
-/// `ceil(x)` for |x| < 2³¹ without a libm call.
+/// `ceil(x)` for |x| < 2²².
 #[inline(always)]
 fn ceilf(x: f32) -> f32 {
     -floorf(-x)
 }
 
-/// One triangle's tile-local edge functions, sample offsets and attribute
-/// planes (shared by the coverage and the shading pass).
+/// One triangle's tile-local edge functions and sample offsets.
 struct Local<const S: usize> {
     ea: [f32; 3],
+    inv_ea: [f32; 3],
     eb: [f32; 3],
     ec: [f32; 3],
     margin: [f32; 3],
     d: [[f32; S]; 3],
     pq: [f32; 3],
-    pu: [f32; 3],
-    pv: [f32; 3],
-    ps: [f32; 3],
     dq: [f32; S],
     x_lo: i32,
     x_hi: i32,
@@ -235,6 +268,16 @@ struct Row {
     yl: f32,
 }
 
+/// Tile-local `(p0 + px tx + py ty, px, py)` of a screen-space plane.
+#[inline(always)]
+fn local_plane(p: &[f64; 3], txf: f64, tyf: f64) -> [f32; 3] {
+    [
+        (p[0] + p[1] * txf + p[2] * tyf) as f32,
+        p[1] as f32,
+        p[2] as f32,
+    ]
+}
+
 impl<const S: usize> Local<S> {
     #[allow(clippy::needless_range_loop)]
     #[inline(always)]
@@ -242,6 +285,7 @@ impl<const S: usize> Local<S> {
         let (txf, tyf) = (tx as f64, ty as f64);
         // Tile-local edge functions (sign-symmetric: shared edges stay exact).
         let mut ea = [0f32; 3];
+        let mut inv_ea = [0f32; 3];
         let mut eb = [0f32; 3];
         let mut ec = [0f32; 3];
         let mut margin = [0f32; 3];
@@ -249,6 +293,7 @@ impl<const S: usize> Local<S> {
         for e in 0..3 {
             let [a, b, c] = t.edge[e];
             ea[e] = a as f32;
+            inv_ea[e] = if ea[e] != 0.0 { 1.0 / ea[e] } else { 0.0 };
             eb[e] = b as f32;
             ec[e] = (a * txf + b * tyf + c) as f32;
             for k in 0..S {
@@ -256,28 +301,19 @@ impl<const S: usize> Local<S> {
                 margin[e] = margin[e].max(-d[e][k]);
             }
         }
-        let local = |p: &[f64; 3]| -> [f32; 3] {
-            [
-                (p[0] + p[1] * txf + p[2] * tyf) as f32,
-                p[1] as f32,
-                p[2] as f32,
-            ]
-        };
-        let pq = local(&t.plane[0]);
+        let pq = local_plane(&t.plane[0], txf, tyf);
         let mut dq = [0f32; S];
         for k in 0..S {
             dq[k] = pq[1] * offsets[k][0] + pq[2] * offsets[k][1];
         }
         Local {
             ea,
+            inv_ea,
             eb,
             ec,
             margin,
             d,
             pq,
-            pu: local(&t.plane[1]),
-            pv: local(&t.plane[2]),
-            ps: local(&t.plane[3]),
             dq,
             x_lo: (t.bbox[0] - tx).max(0),
             x_hi: (t.bbox[2] - tx).min(tw),
@@ -286,20 +322,27 @@ impl<const S: usize> Local<S> {
         }
     }
 
-    /// Conservative span of pixel centres of row `j` where any sample may be inside.
+    #[inline(always)]
+    fn row_r(&self, yl: f32) -> [f32; 3] {
+        let (eb, ec) = (&self.eb, &self.ec);
+        [eb[0] * yl + ec[0], eb[1] * yl + ec[1], eb[2] * yl + ec[2]]
+    }
+
+    /// Conservative span of pixel centres of row `j` where any sample may be
+    /// inside (one pixel of slack on each side for rounding).
     #[inline(always)]
     fn row(&self, j: i32) -> Option<Row> {
-        let (ea, eb, ec) = (&self.ea, &self.eb, &self.ec);
         let yl = j as f32 + 0.5;
-        let r = [eb[0] * yl + ec[0], eb[1] * yl + ec[1], eb[2] * yl + ec[2]];
+        let r = self.row_r(yl);
         let mut lo = self.x_lo as f32;
         let mut hi = self.x_hi as f32 - 1.0;
         for e in 0..3 {
             let lim = -self.margin[e] - 1e-3 - r[e];
-            if ea[e] > 0.0 {
-                lo = lo.max(floorf(lim / ea[e] - 0.5) - 1.0);
-            } else if ea[e] < 0.0 {
-                hi = hi.min(ceilf(lim / ea[e] - 0.5) + 1.0);
+            let x = lim * self.inv_ea[e] - 0.5;
+            if self.ea[e] > 0.0 {
+                lo = lo.max(floorf(x) - 1.0);
+            } else if self.ea[e] < 0.0 {
+                hi = hi.min(ceilf(x) + 1.0);
             } else if lim > 0.0 {
                 hi = -1.0;
             }
@@ -308,8 +351,8 @@ impl<const S: usize> Local<S> {
             return None;
         }
         Some(Row {
-            lo: lo.max(self.x_lo as f32) as i32,
-            hi: hi.min(self.x_hi as f32 - 1.0) as i32,
+            lo: lo as i32,
+            hi: hi as i32,
             r,
             yl,
         })
@@ -319,11 +362,10 @@ impl<const S: usize> Local<S> {
     #[inline(always)]
     fn full_row(&self, j: i32) -> Row {
         let yl = j as f32 + 0.5;
-        let (eb, ec) = (&self.eb, &self.ec);
         Row {
             lo: self.x_lo,
             hi: self.x_hi - 1,
-            r: [eb[0] * yl + ec[0], eb[1] * yl + ec[1], eb[2] * yl + ec[2]],
+            r: self.row_r(yl),
             yl,
         }
     }
@@ -362,17 +404,18 @@ impl<const S: usize> Local<S> {
         let mut b = row.hi as f32;
         for e in 0..3 {
             let lim = self.margin[e] - row.r[e];
-            let ea = self.ea[e];
-            if ea > 0.0 {
-                a = a.max(ceilf(lim / ea - 0.5) + 1.0);
-            } else if ea < 0.0 {
-                b = b.min(floorf(lim / ea - 0.5) - 1.0);
+            let x = lim * self.inv_ea[e] - 0.5;
+            if self.ea[e] > 0.0 {
+                a = a.max(ceilf(x) + 1.0);
+            } else if self.ea[e] < 0.0 {
+                b = b.min(floorf(x) - 1.0);
             } else if lim > 0.0 {
                 b = -1.0;
             }
         }
+        let empty = (row.hi + 1, row.hi + 1);
         if b < a {
-            return (row.hi + 1, row.hi + 1);
+            return empty;
         }
         let (mut a, mut b) = (a as i32, b as i32);
         while a <= b && !self.full(&row.r, a) {
@@ -382,22 +425,23 @@ impl<const S: usize> Local<S> {
             b -= 1;
         }
         if a > b {
-            (row.hi + 1, row.hi + 1)
+            empty
         } else {
             (a, b + 1)
         }
     }
 }
 
-/// Coverage pass: depth-tests triangle `t` (setup number `index`) into the
-/// tile at pixel origin `(tx, ty)` of size `tw × th`: the centre depth and
-/// id, and the `S` samples' depth and owner. Pixels whose centre and samples
-/// are all inside skip the edge tests.
+/// Coverage pass: depth-tests triangle `t` into the tile at pixel origin
+/// `(tx, ty)` of size `tw × th` — the centre depth and id, and the `S`
+/// samples' depth and owner — and appends its shading slot to `buf.slots`
+/// (the owner written is that slot's index; triangles of one surface share
+/// the slot of the first of them). Pixels whose centre and
+/// samples are all inside skip the edge tests; `full` (from [`classify`])
+/// says the triangle covers the whole tile.
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-#[inline(never)]
 pub fn cover_tile<const S: usize>(
     t: &Setup,
-    index: u32,
     tx: i32,
     ty: i32,
     tw: i32,
@@ -407,6 +451,27 @@ pub fn cover_tile<const S: usize>(
     buf: &mut TileBuf,
 ) {
     let l = Local::<S>::new(t, tx, ty, tw, th, offsets);
+    let (txf, tyf) = (tx as f64, ty as f64);
+    // Triangles of one surface share a slot (same attribute planes).
+    let slot = match buf.slots.iter().rposition(|s| s.surf == t.surf) {
+        Some(s) => s as u32,
+        None => {
+            buf.slots.push(Slot {
+                planes: [
+                    l.pq,
+                    local_plane(&t.plane[1], txf, tyf),
+                    local_plane(&t.plane[2], txf, tyf),
+                    local_plane(&t.plane[3], txf, tyf),
+                ],
+                tex: t.tex,
+                contrast: t.contrast,
+                surf: t.surf,
+                lv_row: -1,
+                lv: Levels::default(),
+            });
+            buf.slots.len() as u32 - 1
+        }
+    };
     let TileBuf {
         cq, cid, sq, sid, ..
     } = buf;
@@ -443,7 +508,7 @@ pub fn cover_tile<const S: usize>(
                 let qk = qc + dq[k];
                 if (mask >> k) & 1 != 0 && qk > sq[sb + k] {
                     sq[sb + k] = qk;
-                    sid[sb + k] = index;
+                    sid[sb + k] = slot;
                 }
             }
         };
@@ -453,137 +518,156 @@ pub fn cover_tile<const S: usize>(
         for i in b..=row.hi {
             edge_px(i);
         }
-        for i in a..b {
-            let xl = i as f32 + 0.5;
+        let (a, b) = (a as usize, b as usize);
+        let cqr = &mut cq[rowp + a..rowp + b];
+        let cidr = &mut cid[rowp + a..rowp + b];
+        let sqr = &mut sq[(rowp + a) * S..(rowp + b) * S];
+        let sidr = &mut sid[(rowp + a) * S..(rowp + b) * S];
+        for (n, ((cqp, cidp), (sqp, sip))) in cqr
+            .iter_mut()
+            .zip(cidr.iter_mut())
+            .zip(sqr.chunks_exact_mut(S).zip(sidr.chunks_exact_mut(S)))
+            .enumerate()
+        {
+            let xl = (a + n) as f32 + 0.5;
             let qc = pq[1] * xl + q_row;
-            let p = rowp + i as usize;
-            if qc > cq[p] {
-                cq[p] = qc;
-                cid[p] = id;
+            if qc > *cqp {
+                *cqp = qc;
+                *cidp = id;
             }
-            let sb = p * S;
-            let sqp = &mut sq[sb..sb + S];
-            let sip = &mut sid[sb..sb + S];
             for k in 0..S {
                 let qk = qc + dq[k];
                 let pass = qk > sqp[k];
                 sqp[k] = if pass { qk } else { sqp[k] };
-                sip[k] = if pass { index } else { sip[k] };
+                sip[k] = if pass { slot } else { sip[k] };
             }
         }
     }
 }
 
-/// Shading pass: shades triangle `t` (setup number `index`) once per pixel
-/// of the tile where it owns a sample, at the pixel centre
-/// (perspective-correct texture coordinates, trilinear mip level per row),
-/// and writes the colour to its samples.
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-#[inline(never)]
-pub fn shade_tile<const S: usize>(
-    t: &Setup,
-    index: u32,
-    tx: i32,
-    ty: i32,
-    tw: i32,
-    th: i32,
-    offsets: &[[f32; 2]; S],
-    full: bool,
-    buf: &mut TileBuf,
-    sh: &Shading,
-) {
-    let l = Local::<S>::new(t, tx, ty, tw, th, offsets);
-    let (pq, pu, pv, ps) = (l.pq, l.pu, l.pv, l.ps);
-    let tex = &sh.textures[t.tex as usize];
-    let contrast = t.contrast;
-    let lod_bias = sh.lod_bias;
-    let TileBuf { sid, scol, .. } = buf;
-    let (sid, scol) = (&sid[..], &mut scol[..]);
-    for j in l.y_lo..l.y_hi {
-        let Row { lo, hi, yl, .. } = if full {
-            l.full_row(j)
-        } else {
-            let Some(row) = l.row(j) else {
-                continue;
-            };
-            row
-        };
-        let q_row = pq[0] + pq[2] * yl;
-        let u_row = pu[0] + pu[2] * yl;
-        let v_row = pv[0] + pv[2] * yl;
-        let s_row = ps[0] + ps[2] * yl;
-        let rowp = j as usize * TILE;
-        let owned = |i: i32| {
-            let sb = (rowp + i as usize) * S;
-            let mut m = 0u32;
-            for k in 0..S {
-                m |= ((sid[sb + k] == index) as u32) << k;
-            }
-            m
-        };
-        // Skip rows where the triangle is hidden everywhere.
-        let (span_lo, span_hi) = (lo, hi);
-        let (mut lo, mut hi) = (lo, hi);
-        while lo <= hi && owned(lo) == 0 {
-            lo += 1;
-        }
-        while lo <= hi && owned(hi) == 0 {
-            hi -= 1;
-        }
-        if lo > hi {
-            continue;
-        }
-        // Mip level from the exact texture-coordinate derivatives at the
-        // middle of the span (the footprint varies little along one tile row).
-        let (slo, shi) = (span_lo, span_hi);
-        let lv = {
-            let xl = (slo + shi) as f32 * 0.5 + 0.5;
+/// Mip levels of `slot`'s triangle for row `yl`, from the exact
+/// texture-coordinate derivatives at `xl` (the first point of the row
+/// shaded; the footprint varies little along one tile row), cached per row.
+#[inline(always)]
+fn row_levels(slot: &mut Slot, j: i32, xl: f32, yl: f32, sh: &Shading) -> Levels {
+    if slot.lv_row == j {
+        return slot.lv;
+    }
+    let [pq, pu, pv, _] = slot.planes;
+    let wz = 1.0 / (pq[0] + pq[1] * xl + pq[2] * yl).max(1e-6);
+    let u = (pu[0] + pu[1] * xl + pu[2] * yl) * wz;
+    let v = (pv[0] + pv[1] * xl + pv[2] * yl) * wz;
+    let dudx = (pu[1] - u * pq[1]) * wz;
+    let dvdx = (pv[1] - v * pq[1]) * wz;
+    let dudy = (pu[2] - u * pq[2]) * wz;
+    let dvdy = (pv[2] - v * pq[2]) * wz;
+    let rho2 = (dudx * dudx + dvdx * dvdx).max(dudy * dudy + dvdy * dvdy);
+    let lv = sh.textures[slot.tex as usize].levels(0.5 * fast_log2(rho2.max(1e-12)) + sh.lod_bias);
+    slot.lv_row = j;
+    slot.lv = lv;
+    lv
+}
+
+/// Shaded gray of `slot`'s triangle at pixel centre `(xl, yl)` (scalar path).
+#[inline(always)]
+fn shade_px(slot: &mut Slot, j: i32, xl: f32, yl: f32, sh: &Shading) -> f32 {
+    let lv = row_levels(slot, j, xl, yl, sh);
+    let [pq, pu, pv, ps] = slot.planes;
+    let wz = 1.0 / (pq[0] + pq[1] * xl + pq[2] * yl).max(1e-6);
+    let u = (pu[0] + pu[1] * xl + pu[2] * yl) * wz;
+    let v = (pv[0] + pv[1] * xl + pv[2] * yl) * wz;
+    let s = (ps[0] + ps[1] * xl + ps[2] * yl) * wz;
+    s * (1.0 + slot.contrast * sh.textures[slot.tex as usize].sample(&lv, u, v))
+}
+
+/// Shades the pixels `[i0, i1)` of row `j`, all wholly owned by `slot`'s
+/// triangle, [`LANES`] at a time, into `out` (the row's gray levels).
+#[inline(always)]
+fn shade_run(slot: &mut Slot, j: i32, i0: usize, i1: usize, sh: &Shading, out: &mut [f32]) {
+    let yl = j as f32 + 0.5;
+    let mid = (i0 + i1) as f32 * 0.5;
+    let lv = row_levels(slot, j, mid, yl, sh);
+    let [pq, pu, pv, ps] = slot.planes;
+    let (q_row, u_row, v_row, s_row) = (
+        pq[0] + pq[2] * yl,
+        pu[0] + pu[2] * yl,
+        pv[0] + pv[2] * yl,
+        ps[0] + ps[2] * yl,
+    );
+    let tex = &sh.textures[slot.tex as usize];
+    let contrast = slot.contrast;
+    let mut i = i0;
+    while i < i1 {
+        let mut u = [0f32; LANES];
+        let mut v = [0f32; LANES];
+        let mut s = [0f32; LANES];
+        for k in 0..LANES {
+            let xl = (i + k) as f32 + 0.5;
+            // Perspective-correct attributes at the pixel centre.
             let wz = 1.0 / (pq[1] * xl + q_row).max(1e-6);
-            let u = (pu[1] * xl + u_row) * wz;
-            let v = (pv[1] * xl + v_row) * wz;
-            let dudx = (pu[1] - u * pq[1]) * wz;
-            let dvdx = (pv[1] - v * pq[1]) * wz;
-            let dudy = (pu[2] - u * pq[2]) * wz;
-            let dvdy = (pv[2] - v * pq[2]) * wz;
-            let rho2 = (dudx * dudx + dvdx * dvdx).max(dudy * dudy + dvdy * dvdy);
-            tex.levels(0.5 * fast_log2(rho2.max(1e-12)) + lod_bias)
-        };
-        // Shade the span in groups of LANES pixels (vectorised arithmetic).
-        let mut i0 = lo;
-        while i0 <= hi {
-            let n = ((hi - i0 + 1) as usize).min(LANES);
-            let mut masks = [0u32; LANES];
-            for (k, m) in masks.iter_mut().enumerate().take(n) {
-                *m = owned(i0 + k as i32);
-            }
-            if masks.iter().all(|&m| m == 0) {
-                i0 += LANES as i32;
+            u[k] = (pu[1] * xl + u_row) * wz;
+            v[k] = (pv[1] * xl + v_row) * wz;
+            s[k] = (ps[1] * xl + s_row) * wz;
+        }
+        let n = tex.sample_lanes(&lv, &u, &v);
+        let m = (i1 - i).min(LANES);
+        for (k, o) in out[i..i + m].iter_mut().enumerate() {
+            *o = s[k] * (1.0 + contrast * n[k]);
+        }
+        i += LANES;
+    }
+}
+
+/// Shading pass over a `tw × th` tile after [`cover_tile`] ran for all its
+/// triangles: writes every pixel's gray level (mean of its samples) to
+/// `buf.gray`.
+pub fn shade_tile<const S: usize>(tw: usize, th: usize, buf: &mut TileBuf, sh: &Shading) {
+    let TileBuf {
+        sid, gray, slots, ..
+    } = buf;
+    let inv = 1.0 / S as f32;
+    let uniform = |p: usize| -> Option<u32> {
+        let s = &sid[p * S..p * S + S];
+        s.iter().all(|&x| x == s[0]).then_some(s[0])
+    };
+    for j in 0..th {
+        let rowp = j * TILE;
+        let yl = j as f32 + 0.5;
+        let out = &mut gray[rowp..rowp + TILE];
+        let mut i = 0;
+        while i < tw {
+            if let Some(s0) = uniform(rowp + i) {
+                let mut e = i + 1;
+                while e < tw && uniform(rowp + e) == Some(s0) {
+                    e += 1;
+                }
+                if s0 == NO_TRI {
+                    out[i..e].fill(sh.background);
+                } else {
+                    shade_run(&mut slots[s0 as usize], j as i32, i, e, sh, out);
+                }
+                i = e;
                 continue;
             }
-            let mut u = [0f32; LANES];
-            let mut v = [0f32; LANES];
-            let mut s = [0f32; LANES];
-            for k in 0..LANES {
-                let xl = (i0 + k as i32) as f32 + 0.5;
-                let qc = pq[1] * xl + q_row;
-                // Perspective-correct attributes at the pixel centre.
-                let wz = 1.0 / qc.max(1e-6);
-                u[k] = (pu[1] * xl + u_row) * wz;
-                v[k] = (pv[1] * xl + v_row) * wz;
-                s[k] = (ps[1] * xl + s_row) * wz;
-            }
-            let n_tex = tex.sample_lanes(&lv, &u, &v);
-            for k in 0..n {
-                let col = s[k] * (1.0 + contrast * n_tex[k]);
-                let sb = (rowp + i0 as usize + k) * S;
-                let cp = &mut scol[sb..sb + S];
-                for (q, c) in cp.iter_mut().enumerate() {
-                    if masks[k] & (1 << q) != 0 {
-                        *c = col;
-                    }
+            // Edge pixel: shade once per distinct owner, weight by its samples.
+            let sb = (rowp + i) * S;
+            let xl = i as f32 + 0.5;
+            let mut acc = 0.0f32;
+            for k in 0..S {
+                let o = sid[sb + k];
+                if sid[sb..sb + k].contains(&o) {
+                    continue;
                 }
+                let count = sid[sb + k..sb + S].iter().filter(|&&x| x == o).count() as f32;
+                let col = if o == NO_TRI {
+                    sh.background
+                } else {
+                    shade_px(&mut slots[o as usize], j as i32, xl, yl, sh)
+                };
+                acc += col * count;
             }
-            i0 += LANES as i32;
+            out[i] = acc * inv;
+            i += 1;
         }
     }
 }

@@ -196,8 +196,8 @@ impl MipTexture {
         for k in 0..LANES {
             let x = u[k] * lv.scale - 0.5;
             let y = v[k] * lv.scale - 0.5;
-            let (ix, fx) = floor_frac(x);
-            let (iy, fy) = floor_frac(y);
+            let (ix, fx) = floor_frac_lane(x);
+            let (iy, fy) = floor_frac_lane(y);
             tx[k] = fx;
             ty[k] = fy;
             let x0 = (ix & lv.mask) as u32;
@@ -251,7 +251,7 @@ impl MipTexture {
 }
 
 /// One mip level's addressing.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Level {
     offset: usize,
     mask: i32,
@@ -260,7 +260,7 @@ pub struct Level {
 }
 
 /// The two mip levels of a trilinear lookup and the blend weight between them.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Levels {
     a: Level,
     b: Level,
@@ -272,6 +272,20 @@ pub struct Levels {
 fn floor_frac(x: f32) -> (i32, f32) {
     let i = x as i32;
     let i = i - ((x < i as f32) as i32);
+    (i, x - i as f32)
+}
+
+/// `(floor(x), x − floor(x))` by the round-to-nearest trick, branch-free
+/// and vectorisable: exact for |x| < 2²² texels (10 km of floor at the
+/// default texel size); larger or NaN inputs give some index, which the
+/// caller masks into the level anyway.
+#[inline(always)]
+fn floor_frac_lane(x: f32) -> (i32, f32) {
+    const MAGIC: f32 = 12_582_912.0; // 1.5 · 2²³
+    let x = x.max(-4.0e6).min(4.0e6);
+    let t = x + MAGIC;
+    let r = (t.to_bits() as i32).wrapping_sub(0x4B40_0000);
+    let i = r - ((t - MAGIC > x) as i32);
     (i, x - i as f32)
 }
 

@@ -231,6 +231,7 @@ pub fn robot_experiment(
         estimator: &sc.estimator,
         run: &sc.robot_loop,
         control: &sc.control,
+        detection: sc.detection.as_ref(),
         camera,
         base_dir: &loaded.base_dir,
     };
@@ -262,6 +263,19 @@ fn run_robot(
         serde_json::json!(run.min_camera_height),
     );
     extra.insert("final_joints".into(), serde_json::json!(run.final_joints));
+    if let Some(d) = &run.detection {
+        extra.insert(
+            "detection".into(),
+            serde_json::json!({
+                "iou": d.metrics.iou,
+                "false_positive_fraction": d.metrics.false_positive_fraction,
+                "labels": d.labels,
+                "recall": d.metrics.recall,
+                "precision": d.metrics.precision,
+                "status": d.degeneracy.unwrap_or("ok"),
+            }),
+        );
+    }
     Ok(RobotOutcome {
         records: run.records,
         final_translation: run.final_translation,

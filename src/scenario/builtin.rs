@@ -15,6 +15,18 @@ builtins!(
     "paper-fig9-vel20",
     "paper-fig10-vel22",
     "vel20-deep-scene",
+    "robot-foe",
+    "robot-vel20-discrete",
+    "robot-vel20-continuous",
+    "robot-vel22-discrete",
+    "robot-vel22-continuous",
+    "robot-accel",
+    "robot-vel22-moving-box",
+    "scene-floor",
+    "robot-detect-moving-box",
+    "detect-aligned-lateral",
+    "detect-aligned-approaching",
+    "detect-static",
 );
 
 /// The default scenario run by README's first command.

@@ -17,6 +17,7 @@ pub use sections::{CameraConfig, Meta, WorldKind};
 
 use crate::control::LawConfig;
 use crate::error::FieldError;
+use crate::detect::DetectionConfig;
 use crate::motion::EstimatorConfig;
 use crate::robot::RobotConfig;
 use crate::scene::SceneConfig;
@@ -55,6 +56,10 @@ pub struct Scenario {
     /// `[estimator]`: how the FOE or the affine parameters are measured.
     #[serde(default)]
     pub estimator: EstimatorConfig,
+    /// `[detection]`: moving-object detection of §6.3 (robot world); off
+    /// unless the section is present.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detection: Option<DetectionConfig>,
 }
 
 impl Scenario {

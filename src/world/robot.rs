@@ -21,12 +21,13 @@ use super::{angle_to_axis_deg, classify, ControlConfig, ControlMode, RunStatus, 
 use crate::camera::{FocalPoint, Intrinsics, Pose};
 use crate::control::Law;
 use crate::error::{finite, positive, FieldError};
+use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector};
 use crate::motion::{Estimator, EstimatorConfig};
 use crate::observation::{Observation, PanTilt};
 use crate::record::Recorder;
 use crate::render::{Frame, Renderer};
 use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotWorld, StepReport};
-use crate::scene::{Scene, SceneConfig, Shape};
+use crate::scene::{Scene, SceneConfig, Shape, MOVING_BOX_ID};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -136,6 +137,8 @@ pub struct RobotSetup<'a> {
     pub run: &'a RobotLoopConfig,
     /// Iterations, mode and convergence.
     pub control: &'a ControlConfig,
+    /// Moving-object detection (§6.3), when enabled.
+    pub detection: Option<&'a DetectionConfig>,
     /// Camera intrinsics.
     pub camera: Intrinsics,
     /// Directory relative URDF paths are resolved from.
@@ -176,6 +179,19 @@ pub struct RobotRun {
     pub min_camera_height: f64,
     /// Final joint positions.
     pub final_joints: [f64; 6],
+    /// Detection at the last iteration (when enabled).
+    pub detection: Option<DetectionOutcome>,
+}
+
+/// What the detector found at one iteration, against the ground truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectionOutcome {
+    /// Metrics against the renderer's mask of the moving box.
+    pub metrics: DetectionMetrics,
+    /// Motion type of each detected region.
+    pub labels: Vec<String>,
+    /// Why detection failed, when it did.
+    pub degeneracy: Option<&'static str>,
 }
 
 /// The simulated robot experiment, ready to run.
@@ -189,6 +205,10 @@ pub struct RobotExperiment {
     arrows: Vec<([f32; 2], [f32; 2])>,
     link_poses: Vec<Pose>,
     pair_poses: [(Pose, Option<Pose>); 2],
+    detector: Option<Detector>,
+    gt_mask: Vec<u8>,
+    segmentation: Vec<u8>,
+    last_detection: Option<DetectionOutcome>,
     velocity: DVec3,
     run: RobotLoopConfig,
     control: ControlConfig,
@@ -256,6 +276,10 @@ impl RobotExperiment {
             .map_err(|e| SetupError::Field(FieldError::new("scene", e.to_string())))?;
         let estimator =
             Estimator::new(s.camera, s.estimator.clone()).map_err(field("estimator"))?;
+        let detector = match s.detection.filter(|d| d.enabled) {
+            Some(d) => Some(Detector::new(s.camera, d.clone()).map_err(field("detection"))?),
+            None => None,
+        };
         let velocity = s.run.translation_direction(&start) * s.run.speed;
         Ok(Self {
             arm,
@@ -267,6 +291,10 @@ impl RobotExperiment {
             arrows: Vec::new(),
             link_poses: Vec::new(),
             pair_poses: [(start, None); 2],
+            detector,
+            gt_mask: Vec::new(),
+            segmentation: Vec::new(),
+            last_detection: None,
             velocity,
             run: s.run.clone(),
             control: s.control.clone(),
@@ -409,6 +437,7 @@ impl RobotExperiment {
         };
         r.rotation = w;
         *rotation = w;
+        self.detect();
         if let Some(rec) = rec {
             self.log_iteration(rec, &r, &pose0);
         }
@@ -420,10 +449,45 @@ impl RobotExperiment {
         Ok((r, settle.into_iter().chain([step_pair, step_cmd]).collect()))
     }
 
+    /// Runs the detector on the pair just estimated (same derivatives), with
+    /// the FOE at the image centre (the aligned configuration), and scores it
+    /// against the renderer's mask of the moving box in the second frame.
+    fn detect(&mut self) {
+        let Some(det) = &mut self.detector else { return };
+        let out = det.detect_with_derivatives(
+            self.estimator.derivatives(),
+            self.run.frame_interval,
+            FocalPoint::new(0.0, 0.0),
+        );
+        self.frames[1].mask_into(MOVING_BOX_ID, &mut self.gt_mask);
+        let m = metrics(det.labels(), &self.gt_mask);
+        self.last_detection = Some(DetectionOutcome {
+            metrics: m,
+            labels: region_labels(det.regions()),
+            degeneracy: out.err().map(|d| d.code()),
+        });
+    }
+
+    /// The detection of the last iteration.
+    pub fn last_detection(&self) -> Option<&DetectionOutcome> {
+        self.last_detection.as_ref()
+    }
+
+    fn log_detection(&mut self, rec: &Recorder) {
+        let (Some(det), Some(out)) = (&self.detector, &self.last_detection) else { return };
+        // Fig. 16: the moving region rendered gray over the image.
+        self.segmentation.clear();
+        self.segmentation.extend(
+            self.image_u8.iter().zip(det.labels()).map(|(&p, &l)| if l == 1 { 128 } else { p }),
+        );
+        rec.log_segmentation(&self.camera, &self.segmentation, det.regions(), &out.metrics);
+    }
+
     fn log_iteration(&mut self, rec: &Recorder, r: &TickRecord, pose0: &Pose) {
         rec.log_tick(r);
         self.frames[0].to_u8_into(&mut self.image_u8);
         rec.log_camera(pose0, &self.camera, &self.image_u8);
+        self.log_detection(rec);
         self.estimator
             .normal_flow_arrows(self.run.flow_arrow_step, &mut self.arrows);
         rec.log_normal_flow(&self.arrows);
@@ -497,6 +561,7 @@ impl RobotExperiment {
             max_angular_tracking_error: ang,
             min_camera_height: min_h,
             final_joints: self.arm.joint_positions(),
+            detection: self.last_detection.clone(),
         })
     }
 }

@@ -70,16 +70,15 @@ pub fn classify(records: &[TickRecord], final_angle_deg: f64, cfg: &ControlConfi
     if final_angle_deg > 180.0 - thr.max(5.0) {
         return RunStatus::Reversed;
     }
-    // Fixation (Appendix 2): a1 = a4 ≈ 0 while a sustained rotation cancels
-    // the lateral translation, A ≈ V/Z0, B ≈ −U/Z0, i.e. |Ω| ≈ tan(angle)/τc.
-    if let Some(last) = records.last() {
+    // Fixation (Appendix 2): the flow at the centre vanishes (a1 = a4 ≈ 0)
+    // because a sustained rotation cancels the lateral translation,
+    // A ≈ V/Z0, B ≈ −U/Z0, i.e. |Ω| ≈ |(U, V)|/Z0 = tan(angle)/τc, while the
+    // camera is not aligned. (A converging run has |a1, a4| ≈ |(U, V)|/Z0.)
+    if let (Some(last), Some(inv_tau)) = (records.last(), records.last().and_then(|r| r.inv_tau)) {
         let rot = last.rotation.norm();
-        let lateral = final_angle_deg.to_radians().tan().abs() * last.inv_tau.unwrap_or(0.0).abs();
-        if last.affine.is_some()
-            && rot > 1e-9
-            && last.task_norm() < 0.1 * rot
-            && rot > 0.5 * lateral
-        {
+        let lateral = final_angle_deg.to_radians().tan().abs() * inv_tau.abs();
+        let a = last.affine.map_or(f64::INFINITY, |a| a[0].hypot(a[3]));
+        if lateral > 0.0 && a < 0.2 * lateral && rot > 0.5 * lateral && rot < 2.0 * lateral {
             return RunStatus::Fixation;
         }
     }

@@ -4,3 +4,4 @@
 mod cli_errors;
 mod common;
 mod kinematic_paper;
+mod robot;

@@ -1,0 +1,65 @@
+//! Benchmark cases shared by `cargo bench` (criterion) and `dynservo bench`.
+//!
+//! Each [`Case`] owns its inputs and buffers and runs one unit of work per
+//! call (one frame pair, one rendered frame, one loop iteration, one whole
+//! scenario), calling the same library code as the runs and the tests.
+
+mod cases;
+
+pub use cases::cases;
+
+use std::time::Instant;
+
+/// One benchmark: a name, an image size and the work to time.
+pub struct Case {
+    /// Group, e.g. `motion`, `render`, `robot`, `kinematic`.
+    pub group: &'static str,
+    /// What is timed.
+    pub name: String,
+    /// Image size, when the work is on images.
+    pub size: Option<(usize, usize)>,
+    /// The target from the issues, ms (for the table).
+    pub target_ms: Option<f64>,
+    /// One unit of work.
+    pub run: Box<dyn FnMut()>,
+}
+
+impl Case {
+    /// Full criterion id: `group/name/WxH`.
+    pub fn id(&self) -> String {
+        match self.size {
+            Some((w, h)) => format!("{}/{}/{w}x{h}", self.group, self.name),
+            None => format!("{}/{}", self.group, self.name),
+        }
+    }
+}
+
+/// Median and minimum wall time of `reps` calls after `warmup` calls, ms.
+pub fn time_case(case: &mut Case, warmup: usize, reps: usize) -> (f64, f64) {
+    for _ in 0..warmup {
+        (case.run)();
+    }
+    let mut t: Vec<f64> = (0..reps.max(1))
+        .map(|_| {
+            let s = Instant::now();
+            (case.run)();
+            s.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    (t[t.len() / 2], t[0])
+}
+
+/// Prints the table of `dynservo bench`.
+pub fn print_table(quick: bool) {
+    let (warmup, reps) = if quick { (2, 10) } else { (10, 100) };
+    println!("| group | case | image | median ms | min ms | target ms |");
+    println!("|---|---|---|---:|---:|---:|");
+    for mut c in cases() {
+        let heavy = c.group == "scenario";
+        let (m, lo) = if heavy { time_case(&mut c, 1, if quick { 2 } else { 5 }) } else { time_case(&mut c, warmup, reps) };
+        let size = c.size.map_or("-".to_string(), |(w, h)| format!("{w}×{h}"));
+        let target = c.target_ms.map_or("-".to_string(), |t| format!("≤ {t}"));
+        println!("| {} | {} | {size} | {m:.3} | {lo:.3} | {target} |", c.group, c.name);
+    }
+}

@@ -1,0 +1,76 @@
+//! `dynservo estimate` and `dynservo render`: the estimators on a user's
+//! frames, and one rendered frame of a scenario.
+
+use super::args::EstimateArgs;
+use crate::camera::Intrinsics;
+use crate::motion::{estimate_files, Method};
+use crate::observation::PanTilt;
+use crate::run::RunError;
+use crate::scenario::{self, InputError, WorldKind};
+use std::path::Path;
+
+fn input(source: &str, message: impl Into<String>) -> RunError {
+    RunError::Input(InputError::plain(source, message))
+}
+
+/// Runs `dynservo estimate`.
+pub fn estimate(a: &EstimateArgs) -> Result<(), RunError> {
+    let method = match a.method.as_str() {
+        "foe" => Method::Foe,
+        "affine" => Method::Affine,
+        "robust" => Method::Robust,
+        other => return Err(input("--method", format!("unknown method {other:?} (foe, affine or robust)"))),
+    };
+    let k = match (a.fx, a.fy, a.cx, a.cy, a.fov) {
+        (Some(fx), Some(fy), Some(cx), Some(cy), _) => Some((fx, fy, cx, cy)),
+        _ => None,
+    };
+    let (w, h) = crate::motion::io::read_gray(&a.frame1)
+        .map(|img| (img.width, img.height))
+        .map_err(|e| input(&a.frame1.display().to_string(), e.message))?;
+    let intrinsics = match (k, a.fov) {
+        (Some((fx, fy, cx, cy)), _) => {
+            Some(Intrinsics::new(w, h, fx, fy, cx, cy).map_err(|e| input("--fx/--fy/--cx/--cy", e.to_string()))?)
+        }
+        (None, Some(fov)) => {
+            Some(Intrinsics::from_hfov(w, h, fov.to_radians()).map_err(|e| input("--fov", e.to_string()))?)
+        }
+        (None, None) => None,
+    };
+    let report = estimate_files(&a.frame1, &a.frame2, intrinsics, method)
+        .map_err(|e| input(&e.path.display().to_string(), e.message))?;
+    if a.json {
+        let text = serde_json::to_string(&report).map_err(|e| RunError::Failed(e.to_string()))?;
+        println!("{text}");
+    } else {
+        print!("{report}");
+    }
+    Ok(())
+}
+
+/// Runs `dynservo render`: the first image of iteration `frame` of a robot
+/// scenario, computed by the same loop as `run` (without recording).
+pub fn render(scenario_name: &str, out: &Path, frame: u32) -> Result<(), RunError> {
+    let loaded = scenario::load(scenario_name)?;
+    let sc = &loaded.scenario;
+    if sc.scenario.world != WorldKind::Robot {
+        return Err(input(&loaded.source, "field `scenario.world`: `render` needs a robot-world scenario (it has a scene)"));
+    }
+    std::fs::File::create(out)
+        .map_err(|e| input(&out.display().to_string(), format!("cannot write PNG: {e}")))?;
+    let camera = sc
+        .camera
+        .intrinsics()
+        .map_err(|e| RunError::Input(InputError::from_field(&loaded.source, &loaded.text, &e.in_section("camera"))))?;
+    let law = crate::control::Law::new(&sc.law)
+        .map_err(|e| RunError::Input(InputError::from_field(&loaded.source, &loaded.text, &e.in_section("law"))))?;
+    let mut exp = crate::run::robot_experiment(&loaded, camera)?;
+    let mut rotation = PanTilt::ZERO;
+    for k in 0..=frame {
+        exp.iterate(k, &law, &mut rotation, None).map_err(|e| RunError::Failed(format!("robot run failed: {e}")))?;
+    }
+    crate::motion::io::write_png_gray(out, &exp.frames()[0].gray)
+        .map_err(|e| input(&e.path.display().to_string(), e.message))?;
+    println!("wrote {} ({}×{}, iteration {frame})", out.display(), camera.width, camera.height);
+    Ok(())
+}

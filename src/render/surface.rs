@@ -1,0 +1,132 @@
+//! Grouping of a mesh's triangles into surfaces: maximal sets of coplanar
+//! triangles whose attributes (texture coordinates, shade, normal) are one
+//! affine function of the position. A pixel whose samples are owned by
+//! triangles of one surface is shaded once, as an interior pixel: the
+//! attribute planes of those triangles are the same function, so the
+//! shading does not depend on which of them is used (up to rounding).
+
+/// Attribute values per vertex compared when grouping.
+pub const ATTRS: usize = 5;
+
+/// One triangle's plane and affine attribute functions `f(p) = g · p + c`.
+struct Key {
+    n: [f64; 3],
+    d: f64,
+    grad: [[f64; 3]; ATTRS],
+    c: [f64; ATTRS],
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn key(p: [[f64; 3]; 3], a: [[f32; ATTRS]; 3]) -> Option<Key> {
+    let (e1, e2) = (sub(p[1], p[0]), sub(p[2], p[0]));
+    let n = [
+        e1[1] * e2[2] - e1[2] * e2[1],
+        e1[2] * e2[0] - e1[0] * e2[2],
+        e1[0] * e2[1] - e1[1] * e2[0],
+    ];
+    let len = dot(n, n).sqrt();
+    let (g11, g12, g22) = (dot(e1, e1), dot(e1, e2), dot(e2, e2));
+    let det = g11 * g22 - g12 * g12;
+    if !(len > 1e-12 && det > 1e-24) {
+        return None;
+    }
+    let n = n.map(|v| v / len);
+    let mut grad = [[0.0; 3]; ATTRS];
+    let mut c = [0.0; ATTRS];
+    for k in 0..ATTRS {
+        let f0 = a[0][k] as f64;
+        let (d1, d2) = (a[1][k] as f64 - f0, a[2][k] as f64 - f0);
+        // grad = α e1 + β e2 with grad · e1 = d1, grad · e2 = d2.
+        let al = (d1 * g22 - d2 * g12) / det;
+        let be = (d2 * g11 - d1 * g12) / det;
+        grad[k] = [0, 1, 2].map(|i| al * e1[i] + be * e2[i]);
+        c[k] = f0 - dot(grad[k], p[0]);
+    }
+    Some(Key {
+        n,
+        d: -dot(n, p[0]),
+        grad,
+        c,
+    })
+}
+
+fn close(a: f64, b: f64, scale: f64) -> bool {
+    (a - b).abs() <= 1e-5 * (scale + a.abs().max(b.abs()))
+}
+
+fn same(a: &Key, b: &Key) -> bool {
+    let plane = (0..3).all(|i| (a.n[i] - b.n[i]).abs() < 1e-6) && (a.d - b.d).abs() < 1e-6;
+    plane
+        && (0..ATTRS).all(|k| {
+            let s = (0..3).map(|i| a.grad[k][i].abs()).fold(1.0, f64::max);
+            (0..3).all(|i| close(a.grad[k][i], b.grad[k][i], s)) && close(a.c[k], b.c[k], s)
+        })
+}
+
+/// Surface id of every triangle of a mesh (positions and per-vertex
+/// attributes), numbered from `first`; returns the ids and the next free id.
+/// Degenerate triangles get surfaces of their own.
+pub fn surface_ids(
+    pos: &[[f32; 3]],
+    attrs: &[[f32; ATTRS]],
+    tris: &[[u32; 3]],
+    first: u32,
+) -> (Vec<u32>, u32) {
+    let mut reps: Vec<(Key, u32)> = Vec::new();
+    let mut next = first;
+    let mut ids = Vec::with_capacity(tris.len());
+    for t in tris {
+        let p = t.map(|i| pos[i as usize].map(|v| v as f64));
+        let a = t.map(|i| attrs[i as usize]);
+        let id = match key(p, a) {
+            Some(k) => match reps.iter().find(|(r, _)| same(r, &k)) {
+                Some(&(_, id)) => id,
+                None => {
+                    reps.push((k, next));
+                    next += 1;
+                    next - 1
+                }
+            },
+            None => {
+                next += 1;
+                next - 1
+            }
+        };
+        ids.push(id);
+    }
+    (ids, next)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coplanar_affine_triangles_share_a_surface() {
+        // A unit square in z = 0 with u = 2x, split in two; a third triangle
+        // in the same plane with a different texture mapping; a fourth in
+        // another plane.
+        let pos = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        let at = |u: f32| [u, 0.0, 1.0, 0.0, 0.0];
+        let attrs = [at(0.0), at(2.0), at(2.0), at(0.0), at(0.0)];
+        let (ids, next) = surface_ids(&pos, &attrs, &[[0, 1, 2], [0, 2, 3]], 7);
+        assert_eq!((ids[0], ids[1], next), (7, 7, 8));
+        let attrs2 = [at(0.0), at(2.0), at(2.0), at(5.0), at(0.0)];
+        let (ids, _) = surface_ids(&pos, &attrs2, &[[0, 1, 2], [0, 2, 3], [0, 1, 4]], 0);
+        assert_ne!(ids[0], ids[1]);
+        assert_ne!(ids[0], ids[2]);
+    }
+}

@@ -1,0 +1,155 @@
+//! The robot experiment of §6.2: every robot scenario's final angle, and the
+//! bad inputs of the robot world (URDF, start pose).
+
+use crate::common::{column, dynservo, run_builtin, tmpdir};
+use dynservo::run::Summary;
+
+fn run(name: &str) -> Summary {
+    let d = tmpdir(name);
+    let s = run_builtin(name, &d);
+    assert!(s.final_angle_deg.is_finite());
+    assert!(s.extra.contains_key("max_twist_error_linear"), "{s:?}");
+    s
+}
+
+#[test]
+fn robot_vel22_discrete_aligns() {
+    let s = run("robot-vel22-discrete");
+    assert!(s.final_angle_deg <= 0.5, "{s:?}");
+}
+
+#[test]
+fn robot_vel20_discrete_aligns() {
+    let s = run("robot-vel20-discrete");
+    assert!(s.final_angle_deg <= 0.5, "{s:?}");
+}
+
+#[test]
+fn robot_vel22_continuous_aligns() {
+    let s = run("robot-vel22-continuous");
+    assert!(s.final_angle_deg <= 1.0, "{s:?}");
+}
+
+#[test]
+fn robot_vel20_continuous_aligns() {
+    let s = run("robot-vel20-continuous");
+    assert!(s.final_angle_deg <= 1.0, "{s:?}");
+}
+
+#[test]
+fn robot_foe_aligns() {
+    let s = run("robot-foe");
+    assert!(s.final_angle_deg <= 0.5, "{s:?}");
+}
+
+#[test]
+fn robot_moving_box_aligns() {
+    let s = run("robot-vel22-moving-box");
+    assert!(s.final_angle_deg <= 2.0, "{s:?}");
+}
+
+#[test]
+fn robot_accel_does_not_align() {
+    let s = run("robot-accel");
+    assert!(!s.converged && s.final_angle_deg > 5.0, "{s:?}");
+    assert!(s.status == "fixation" || s.status == "reversed", "{s:?}");
+}
+
+#[test]
+fn continuous_is_less_precise_than_discrete() {
+    // Time (s) until the angle stays below 2°, and the final angle.
+    let settle = |name: &str| {
+        let d = tmpdir(&format!("slow-{name}"));
+        let s = run_builtin(name, &d);
+        let csv = d.join(format!("{name}.csv"));
+        let (t, a) = (column(&csv, "sim_time"), column(&csv, "angle_deg"));
+        let i = a.iter().rposition(|v| *v >= 2.0).map_or(0, |i| i + 1);
+        (t.get(i).copied().unwrap_or(f64::INFINITY), s.final_angle_deg)
+    };
+    let (td, ad) = settle("robot-vel22-discrete");
+    let (tc, ac) = settle("robot-vel22-continuous");
+    eprintln!("vel22: discrete below 2° after {td:.1} s, final {ad:.3}°; continuous {tc:.1} s, final {ac:.3}°");
+    // The rotation inside a1, a4 makes continuous control less precise
+    // (§6.2.2). It is not slower here: it rotates during the whole iteration,
+    // discrete control only during its control period.
+    assert!(td.is_finite() && tc.is_finite());
+    assert!(ac > ad, "continuous {ac}° vs discrete {ad}°");
+}
+
+const ROBOT: &str = r#"[scenario]
+name = "r"
+world = "robot"
+[law]
+name = "vel22"
+lambda = 1.0
+[control]
+iterations = 5
+[robot]
+URDF_LINE
+q_start = [-0.3, 0.0, 0.3, 0.0, 1.047, 0.0]
+"#;
+
+fn robot_bad(dir: &std::path::Path, name: &str, urdf_line: &str, expect: &[&str]) {
+    let p = dir.join(name);
+    std::fs::write(&p, ROBOT.replace("URDF_LINE", urdf_line)).unwrap();
+    let out = dynservo(&["run", p.to_str().unwrap(), "--out", dir.join("x.rrd").to_str().unwrap()], dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for e in expect {
+        assert!(err.contains(e), "{name}: expected {e:?} in {err:?}");
+    }
+}
+
+#[test]
+fn bad_robot_inputs_are_clear_errors() {
+    let d = tmpdir("badrobot");
+    let good = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/afma6.urdf")).unwrap();
+    robot_bad(&d, "missing.toml", "urdf = \"nope.urdf\"", &["nope.urdf"]);
+    std::fs::write(d.join("broken.urdf"), "<robot name=\"x\">\n  <link name=\"a\">\n</robot>\n").unwrap();
+    robot_bad(&d, "xml.toml", "urdf = \"broken.urdf\"", &["broken.urdf"]);
+    std::fs::write(d.join("nocam.urdf"), good.replace("name=\"camera\"", "name=\"kamera\"")).unwrap();
+    robot_bad(&d, "nocam.toml", "urdf = \"nocam.urdf\"", &["nocam.urdf", "camera"]);
+    robot_bad(&d, "camlink.toml", "camera_link = \"no_such_link\"", &["no_such_link"]);
+    let five = good.replacen("type=\"prismatic\"", "type=\"fixed\"", 1);
+    std::fs::write(d.join("five.urdf"), five).unwrap();
+    robot_bad(&d, "five.toml", "urdf = \"five.urdf\"", &["five.urdf", "six"]);
+    // Start pose outside the joint limits: located in the scenario file.
+    let p = d.join("limits.toml");
+    std::fs::write(&p, ROBOT.replace("URDF_LINE", "").replace("1.047, 0.0]", "3.0, 0.0]")).unwrap();
+    let out = dynservo(&["run", p.to_str().unwrap()], &d);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("limits.toml:10:") && err.contains("robot.q_start[4]"), "{err}");
+}
+
+#[test]
+fn render_and_estimate_commands() {
+    let d = tmpdir("render");
+    let out = dynservo(&["render", "scene-floor", "--out", "f0.png"], &d);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dynservo(&["render", "scene-floor", "--out", "f1.png", "--frame", "1"], &d);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = dynservo::motion::io::read_gray(&d.join("f0.png")).unwrap();
+    assert_eq!((img.width, img.height), (182, 128));
+    let out = dynservo(&["estimate", "f0.png", "f1.png", "--json", "--method", "robust"], &d);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["foe", "affine", "inv_tau", "pixels_used", "status"] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    // Bad inputs: missing file, mismatched sizes, unknown method, kinematic scenario.
+    let out = dynservo(&["estimate", "f0.png", "nope.png"], &d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.png"));
+    std::fs::write(d.join("small.pgm"), b"P5\n4 4\n255\n0123456789abcdef").unwrap();
+    let out = dynservo(&["estimate", "f0.png", "small.pgm"], &d);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dynservo(&["estimate", "f0.png", "f1.png", "--method", "magic"], &d);
+    assert_eq!(out.status.code(), Some(2));
+    std::fs::write(d.join("text.png"), b"not a png").unwrap();
+    let out = dynservo(&["estimate", "text.png", "f1.png"], &d);
+    assert_eq!(out.status.code(), Some(2));
+    let out = dynservo(&["render", "paper-fig7-foe", "--out", "k.png"], &d);
+    assert_eq!(out.status.code(), Some(2));
+}
