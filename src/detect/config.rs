@@ -60,9 +60,41 @@ pub struct DetectionConfig {
     /// Relative slack on the magnitude interval `[W/Z_max, W/Z_min]`
     /// (default 0.3: the interval is widened by 30% on both ends).
     pub magnitude_margin: f64,
+    /// Whether the static scene's magnitude bound is per pixel, from the
+    /// inverse-depth plane fitted on the pair
+    /// ([`crate::detect::data::fit_inverse_depth`], default true); otherwise
+    /// (or when that fit fails) the global `[min_depth, max_depth]` bound.
+    pub depth_plane: bool,
+    /// How much nearer than the fitted plane a static point may be, as a
+    /// fraction of the plane's inverse depth (default 0.3: clutter on the
+    /// floor, whose top is at most ~15% nearer at 1 m, plus the derivative
+    /// errors of ~1 px displacements).
+    pub near_fraction: f64,
+    /// How much farther than the fitted plane a static point may be, as a
+    /// fraction of its inverse depth (default 0.3).
+    pub far_fraction: f64,
+    /// Scale of Tukey's biweight on the normal-flow residual in the robust
+    /// passes of the plane fit, pixels per frame (default 0.4).
+    pub plane_robust_scale_px: f64,
+    /// Re-weighted passes of the plane fit, the Tukey scale halving each
+    /// pass down to `plane_robust_scale_px` (default 2).
+    pub plane_passes: usize,
+    /// Passes of the competing-model refinement of every region
+    /// ([`crate::detect::refine`], default 1; 0 = off; a second pass changes
+    /// the IoU by ±0.02 on the test scenes).
+    pub refine_passes: usize,
+    /// Margin (samples) by which a region's band grows its bounding box in
+    /// the refinement (default 6).
+    pub refine_margin: usize,
+    /// Radius (samples) of the evidence window of the refinement (default 1).
+    pub refine_support_radius: usize,
     /// A region is `approaching` (`receding`) when its divergence exceeds
     /// (falls below) the background's by more than this fraction of the
-    /// background divergence (default 0.5) …
+    /// background divergence (default 1: approaching means expanding at least
+    /// twice as fast as the static scene, i.e. closing in on the camera at
+    /// least as fast as the camera advances; a small region's divergence
+    /// carries an error of ~0.005 per frame per 0.1 px of flow error over
+    /// 20 px, too much for a finer verdict) …
     pub divergence_ratio: f64,
     /// … and by more than this absolute amount, 1/s (default 0.05).
     pub min_divergence_difference: f64,
@@ -88,7 +120,15 @@ impl Default for DetectionConfig {
             max_depth: 2.0,
             reference_depth: 1.0,
             magnitude_margin: 0.3,
-            divergence_ratio: 0.5,
+            depth_plane: true,
+            near_fraction: 0.3,
+            far_fraction: 0.3,
+            plane_robust_scale_px: 0.4,
+            plane_passes: 2,
+            refine_passes: 1,
+            refine_margin: 6,
+            refine_support_radius: 1,
+            divergence_ratio: 1.0,
             min_divergence_difference: 0.05,
         }
     }
@@ -135,6 +175,29 @@ impl DetectionConfig {
         }
         positive("reference_depth", self.reference_depth)?;
         non_negative("magnitude_margin", self.magnitude_margin)?;
+        non_negative("near_fraction", self.near_fraction)?;
+        let f = finite("far_fraction", self.far_fraction)?;
+        if !(0.0..1.0).contains(&f) {
+            return Err(FieldError::new("far_fraction", format!("must be in [0, 1) (got {f})")));
+        }
+        positive("plane_robust_scale_px", self.plane_robust_scale_px)?;
+        if self.plane_passes > 10 {
+            return Err(FieldError::new(
+                "plane_passes",
+                format!("must be ≤ 10 (got {})", self.plane_passes),
+            ));
+        }
+        if self.refine_passes > 10 {
+            return Err(FieldError::new(
+                "refine_passes",
+                format!("must be ≤ 10 (got {})", self.refine_passes),
+            ));
+        }
+        for (f, v) in [("refine_margin", self.refine_margin), ("refine_support_radius", self.refine_support_radius)] {
+            if v > 32 {
+                return Err(FieldError::new(f, format!("must be ≤ 32 (got {v})")));
+            }
+        }
         non_negative("divergence_ratio", self.divergence_ratio)?;
         non_negative("min_divergence_difference", self.min_divergence_difference)?;
         Ok(())

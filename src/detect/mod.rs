@@ -12,7 +12,9 @@
 //! 3. per-sample data energies from the sign and magnitude of the normal
 //!    flow against that model ([`data`]);
 //! 4. a two-label Potts MRF solved by ICM ([`mrf`]);
-//! 5. 8-connected regions with a minimum size ([`regions`]);
+//! 5. 8-connected regions with a minimum size ([`regions`]), each refined by
+//!    competing motion models (its own affine flow against the static one,
+//!    [`refine`]);
 //! 6. per region an affine fit and the verdict "lateral" / "approaching" /
 //!    "receding" ([`motion_type`]).
 //!
@@ -34,6 +36,7 @@ pub mod data;
 pub mod metrics;
 pub mod motion_type;
 pub mod mrf;
+pub mod refine;
 pub mod regions;
 pub mod sweep;
 
@@ -96,6 +99,9 @@ pub struct DetectionSummary {
     pub flagged_pixels: usize,
     /// Number of regions.
     pub regions: usize,
+    /// The fitted inverse-depth plane `k = c0 + c1 x + c2 y` per frame
+    /// (focal `x, y`) behind the per-pixel magnitude bound, when used.
+    pub inverse_depth_plane: Option<[f64; 3]>,
 }
 
 /// The moving-object detector: configuration, intrinsics and reused buffers.
@@ -112,6 +118,7 @@ pub struct Detector {
     du: Vec<f32>,
     agg: Vec<f32>,
     tmp: Vec<f32>,
+    plane_scratch: data::PlaneScratch,
     icm: mrf::Icm,
     comps: regions::Components,
     moments: Vec<Moments>,
@@ -119,6 +126,10 @@ pub struct Detector {
     labels: Vec<u8>,
 }
 
+thread_local! { pub(crate) static PROF: std::cell::RefCell<Prof> = std::cell::RefCell::new(Prof::default()); }
+#[derive(Default)]
+pub(crate) struct Prof { pub last: Option<(usize, std::time::Instant)>, pub acc: [f64; 16] }
+impl Prof { fn mark(&mut self, i: usize) { let now = std::time::Instant::now(); if let Some((j, t)) = self.last { if i > j { self.acc[j] += (now - t).as_secs_f64(); } } self.last = Some((i, now)); } }
 fn bad(reason: impl Into<String>) -> Degeneracy {
     Degeneracy::BadInput { reason: reason.into() }
 }
@@ -141,6 +152,7 @@ impl Detector {
             du: Vec::new(),
             agg: Vec::new(),
             tmp: Vec::new(),
+            plane_scratch: data::PlaneScratch::default(),
             icm: mrf::Icm::default(),
             comps: regions::Components::default(),
             moments: Vec::new(),
@@ -235,48 +247,76 @@ impl Detector {
         let cfg = &self.cfg;
         // Whole-image affine fit: 1/τc per frame (Eq. 17).
         column_positions(d, &k, &mut self.xs);
+        PROF.with(|p| p.borrow_mut().mark(0));
         let global = accumulate(d, &k, cfg.gradient_threshold, Roi::full(d), &self.xs, &UnitWeights);
         let inv_tau_frame = motion_type::fit_divergence(&global, &k, GLOBAL_MAX_CONDITION).map(|f| f.1);
-        let (model, magnitude) = match inv_tau_frame {
-            _ if !cfg.magnitude_test => (RadialModel::sign_only(foe), MagnitudeBound::Disabled),
-            Some(t) if t > 0.0 => {
-                let m = RadialModel::bounded(foe, t, cfg);
-                (
-                    m,
-                    MagnitudeBound::Applied {
-                        k_lo: m.k_lo,
-                        k_hi: m.k_hi,
-                    },
-                )
-            }
-            _ => (RadialModel::sign_only(foe), MagnitudeBound::Unavailable),
+        PROF.with(|p| p.borrow_mut().mark(1));
+        let plane = if cfg.magnitude_test && cfg.depth_plane {
+            data::fit_inverse_depth(
+                d,
+                &k,
+                foe,
+                &self.xs,
+                cfg.gradient_threshold,
+                cfg.confidence_gradient,
+                cfg.plane_robust_scale_px,
+                cfg.plane_passes,
+                &mut self.plane_scratch,
+            )
+        } else {
+            None
         };
-        let counts = data::data_energies(d, &k, &model, cfg, &mut self.du);
+        let model = match (plane, inv_tau_frame) {
+            _ if !cfg.magnitude_test => RadialModel::sign_only(foe),
+            (Some(c), _) => RadialModel::plane(foe, c, &k, cfg),
+            (None, Some(t)) if t > 0.0 => RadialModel::bounded(foe, t, cfg),
+            _ => RadialModel::sign_only(foe),
+        };
+        let magnitude = if !cfg.magnitude_test {
+            MagnitudeBound::Disabled
+        } else if model.has_magnitude() {
+            MagnitudeBound::Applied {
+                k_lo: model.k_lo,
+                k_hi: model.k_hi,
+            }
+        } else {
+            MagnitudeBound::Unavailable
+        };
+        PROF.with(|p| p.borrow_mut().mark(2));
+        let counts = data::data_energies(d, &k, &model, cfg, &self.xs, &mut self.du);
         if counts.decided < cfg.min_region_pixels.max(6) {
             return Err(Degeneracy::NoTexture {
                 pixels_used: counts.decided,
             });
         }
+        PROF.with(|p| p.borrow_mut().mark(3));
         data::aggregate(&self.du, d.width, d.height, cfg.support_radius, &mut self.tmp, &mut self.agg);
+        PROF.with(|p| p.borrow_mut().mark(4));
         let sweeps = self.icm.solve(&self.agg, d.width, d.height, cfg.mrf_beta, cfg.icm_sweeps);
+        PROF.with(|p| p.borrow_mut().mark(5));
         self.comps.label(&mut self.icm, cfg.min_region_pixels);
-        // Region moments, then the background's as the remainder.
-        let nr = self.comps.list.len();
-        self.moments.clear();
-        self.moments.resize(nr, Moments::default());
-        let thr2 = (cfg.gradient_threshold * cfg.gradient_threshold) as f32;
-        let off = d.offset();
-        for j in 0..d.height {
-            let y = (j as f64 + off - k.cy) / k.fy;
-            for i in 0..d.width {
-                let kk = j * d.width + i;
-                let r = self.comps.index[kk];
-                if r == 0 || (d.ix[kk] * d.ix[kk] + d.iy[kk] * d.iy[kk]).partial_cmp(&thr2) != Some(std::cmp::Ordering::Greater) {
-                    continue;
-                }
-                add_sample_at(&mut self.moments[r as usize - 1], d, kk, self.xs[i] as f64, y);
+        // Competing-model refinement of every region (second pass).
+        PROF.with(|p| p.borrow_mut().mark(6));
+        for _ in 0..cfg.refine_passes {
+            if self.comps.list.is_empty() {
+                break;
             }
+            region_moments(&self.comps, &mut self.moments, &self.xs, cfg.gradient_threshold, d, &k);
+            for r in 0..self.comps.list.len() {
+                let Some((params, _, _)) = motion_type::fit_divergence(&self.moments[r], &k, motion_type::REGION_MAX_CONDITION) else {
+                    continue;
+                };
+                let rect = refine::band(self.comps.list[r].bbox, cfg.refine_margin, d.width, d.height);
+                refine::competing_energies(d, &k, &model, cfg, &self.xs, &params.0, rect, &mut self.tmp);
+                refine::box_sum(&self.tmp, rect[2] - rect[0], cfg.refine_support_radius, &mut self.agg);
+                self.icm.refine(&self.agg, rect, cfg.mrf_beta, cfg.icm_sweeps);
+            }
+            self.comps.label(&mut self.icm, cfg.min_region_pixels);
         }
+        PROF.with(|p| p.borrow_mut().mark(7));
+        region_moments(&self.comps, &mut self.moments, &self.xs, cfg.gradient_threshold, d, &k);
+        let off = d.offset();
+        PROF.with(|p| p.borrow_mut().mark(8));
         let mut all_regions = Moments::default();
         for m in &self.moments {
             all_regions = add(&all_regions, m);
@@ -313,6 +353,7 @@ impl Detector {
                 t,
             ));
         }
+        PROF.with(|p| p.borrow_mut().mark(9));
         // Pixel labels: pixel u (centre u + 0.5) takes the nearest sample,
         // i = ⌊u + 1 − n/2⌋ clamped to the grid.
         let sample_of = |p: usize, len: usize| ((2 * p + 2) as isize - n as isize).div_euclid(2).clamp(0, len as isize - 1) as usize;
@@ -325,7 +366,9 @@ impl Detector {
                 flagged += l as usize;
             }
         }
+        PROF.with(|p| p.borrow_mut().mark(10));
         let (fx0, fx1, fy0, fy1) = k.focal_bounds();
+        PROF.with(|p| p.borrow_mut().mark(11));
         Ok(DetectionSummary {
             inv_tau: inv_tau_frame.map(|t| t / frame_interval),
             magnitude,
@@ -335,6 +378,7 @@ impl Detector {
             icm_sweeps: sweeps,
             flagged_pixels: flagged,
             regions: self.regions.len(),
+            inverse_depth_plane: model.plane,
         })
     }
 
@@ -345,9 +389,77 @@ impl Detector {
     }
 }
 
-#[inline]
-fn add_sample_at(m: &mut Moments, d: &Derivatives, k: usize, x: f64, y: f64) {
-    motion_type::add_sample(m, d, k, x, y)
+/// Fills `moments` with the affine moments of every kept component of
+/// `comps` (samples whose gradient exceeds `threshold`), as
+/// [`motion_type::add_sample`] would, scanning only each component's
+/// bounding box: per row, `f32` sums of `p, p x, p x²` and `t, t x`, then the
+/// row's powers of `y` in `f64`.
+fn region_moments(
+    comps: &regions::Components,
+    moments: &mut Vec<Moments>,
+    xs: &[f32],
+    threshold: f64,
+    d: &Derivatives,
+    k: &Intrinsics,
+) {
+    moments.clear();
+    moments.resize(comps.list.len(), Moments::default());
+    let thr2 = (threshold * threshold) as f32;
+    let off = d.offset();
+    for (r, (c, m)) in comps.list.iter().zip(moments.iter_mut()).enumerate() {
+        let id = r as u32 + 1;
+        let [i0, j0, i1, j1] = c.bbox;
+        if i1 >= d.width || j1 >= d.height || i0 > i1 || j0 > j1 {
+            continue;
+        }
+        for j in j0..=j1 {
+            let y = (j as f64 + off - k.cy) / k.fy;
+            let row = j * d.width + i0..j * d.width + i1 + 1;
+            let mut acc = [0.0f32; 13];
+            let mut n = 0u32;
+            for ((((&l, &x), &ix), &iy), &it) in comps.index[row.clone()]
+                .iter()
+                .zip(&xs[i0..=i1])
+                .zip(&d.ix[row.clone()])
+                .zip(&d.iy[row.clone()])
+                .zip(&d.it[row])
+            {
+                let ok = l == id && ix * ix + iy * iy > thr2;
+                let f = ok as u32 as f32;
+                let p = [ix * ix * f, ix * iy * f, iy * iy * f];
+                let t = [ix * it * f, iy * it * f];
+                for q in 0..3 {
+                    acc[3 * q] += p[q];
+                    acc[3 * q + 1] += p[q] * x;
+                    acc[3 * q + 2] += p[q] * x * x;
+                }
+                for q in 0..2 {
+                    acc[9 + 2 * q] += t[q];
+                    acc[10 + 2 * q] += t[q] * x;
+                }
+                n += ok as u32;
+            }
+            let a = acc.map(|v| v as f64);
+            for q in 0..3 {
+                let (s0, s1, s2) = (a[3 * q], a[3 * q + 1], a[3 * q + 2]);
+                let sp = &mut m.spatial[q];
+                sp[0] += s0;
+                sp[1] += s1;
+                sp[2] += s0 * y;
+                sp[3] += s2;
+                sp[4] += s1 * y;
+                sp[5] += s0 * y * y;
+            }
+            for q in 0..2 {
+                let (t0, t1) = (a[9 + 2 * q], a[10 + 2 * q]);
+                let tp = &mut m.temporal[q];
+                tp[0] += t0;
+                tp[1] += t1;
+                tp[2] += t0 * y;
+            }
+            m.count += n as usize;
+        }
+    }
 }
 
 fn add(a: &Moments, b: &Moments) -> Moments {

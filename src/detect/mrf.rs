@@ -16,6 +16,8 @@
 pub struct Icm {
     /// Labels on the padded grid (`(w + 2) × (h + 2)`, 1 = moving).
     padded: Vec<u8>,
+    /// Samples whose label may depend on their neighbours (raster order).
+    active: Vec<u32>,
     w: usize,
     h: usize,
 }
@@ -41,26 +43,88 @@ impl Icm {
         let b = beta as f32;
         // Threshold per moving-neighbour count m: moving iff ΔU < β (2m − 8).
         let thr: [f32; 9] = std::array::from_fn(|m| b * (2.0 * m as f32 - 8.0));
+        // A sample with |ΔU| ≥ 8β keeps its data label whatever its
+        // neighbours: only the others are visited (same result as full
+        // sweeps, in the same raster order).
+        self.active.clear();
+        let bound = 8.0 * b;
+        for (k, &v) in du[..w * h].iter().enumerate() {
+            if !(v.abs() > bound) {
+                self.active.push(k as u32);
+            }
+        }
         let mut changed_sweeps = 0;
         let lab = &mut self.padded;
         for _ in 0..max_sweeps {
             let mut changed = false;
-            for j in 0..h {
-                let r = (j + 1) * pw;
-                for i in 0..w {
-                    let c = r + i + 1;
-                    let m = lab[c - pw - 1]
-                        + lab[c - pw]
-                        + lab[c - pw + 1]
-                        + lab[c - 1]
-                        + lab[c + 1]
-                        + lab[c + pw - 1]
-                        + lab[c + pw]
-                        + lab[c + pw + 1];
-                    let new = (du[j * w + i] < thr[m as usize]) as u8;
-                    changed |= new != lab[c];
-                    lab[c] = new;
+            for &k in &self.active {
+                let k = k as usize;
+                let c = (k / w + 1) * pw + k % w + 1;
+                let m = lab[c - pw - 1]
+                    + lab[c - pw]
+                    + lab[c - pw + 1]
+                    + lab[c - 1]
+                    + lab[c + 1]
+                    + lab[c + pw - 1]
+                    + lab[c + pw]
+                    + lab[c + pw + 1];
+                let new = (du[k] < thr[m as usize]) as u8;
+                changed |= new != lab[c];
+                lab[c] = new;
+            }
+            if !changed {
+                break;
+            }
+            changed_sweeps += 1;
+        }
+        changed_sweeps
+    }
+
+    /// ICM restarted from the current labels inside the rectangle
+    /// `[i0, j0, i1, j1)` of the last solve's grid, with the rectangle-local
+    /// energies `du` (`(i1 − i0)` wide); labels outside stay fixed. Returns the
+    /// number of sweeps that changed a label.
+    pub fn refine(&mut self, du: &[f32], rect: [usize; 4], beta: f64, max_sweeps: usize) -> usize {
+        let [i0, j0, i1, j1] = rect;
+        if i1 > self.w || j1 > self.h || i0 >= i1 || j0 >= j1 || du.len() < (i1 - i0) * (j1 - j0) {
+            return 0;
+        }
+        let (pw, rw) = (self.w + 2, i1 - i0);
+        let b = beta as f32;
+        let thr: [f32; 9] = std::array::from_fn(|m| b * (2.0 * m as f32 - 8.0));
+        // As in `solve`: |ΔU| > 8β fixes the label whatever the neighbours.
+        let bound = 8.0 * b;
+        self.active.clear();
+        for j in j0..j1 {
+            let r = (j + 1) * pw;
+            for i in i0..i1 {
+                let v = du[(j - j0) * rw + i - i0];
+                if v.abs() > bound {
+                    self.padded[r + i + 1] = (v < 0.0) as u8;
+                } else {
+                    self.active.push(((j - j0) * rw + i - i0) as u32);
                 }
+            }
+        }
+        let lab = &mut self.padded;
+        let mut changed_sweeps = 0;
+        for _ in 0..max_sweeps {
+            let mut changed = false;
+            for &k in &self.active {
+                let k = k as usize;
+                let (i, j) = (i0 + k % rw, j0 + k / rw);
+                let c = (j + 1) * pw + i + 1;
+                let m = lab[c - pw - 1]
+                    + lab[c - pw]
+                    + lab[c - pw + 1]
+                    + lab[c - 1]
+                    + lab[c + 1]
+                    + lab[c + pw - 1]
+                    + lab[c + pw]
+                    + lab[c + pw + 1];
+                let new = (du[k] < thr[m as usize]) as u8;
+                changed |= new != lab[c];
+                lab[c] = new;
             }
             if !changed {
                 break;
@@ -74,6 +138,13 @@ impl Icm {
     #[inline]
     pub fn label(&self, i: usize, j: usize) -> u8 {
         self.padded[(j + 1) * (self.w + 2) + i + 1]
+    }
+
+    /// The labels of row `j` after [`Icm::solve`] (1 = moving).
+    #[inline]
+    pub fn row(&self, j: usize) -> &[u8] {
+        let pw = self.w + 2;
+        &self.padded[(j + 1) * pw + 1..(j + 1) * pw + 1 + self.w]
     }
 
     /// Clears the label of sample `(i, j)` (used to drop small regions).

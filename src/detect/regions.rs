@@ -39,10 +39,8 @@ impl Components {
         const UNSEEN: u32 = u32::MAX;
         // Mark moving samples as unseen.
         for j in 0..h {
-            for i in 0..w {
-                if icm.label(i, j) == 1 {
-                    self.index[j * w + i] = UNSEEN;
-                }
+            for (o, &l) in self.index[j * w..(j + 1) * w].iter_mut().zip(icm.row(j)) {
+                *o = if l == 1 { UNSEEN } else { 0 };
             }
         }
         for start in 0..w * h {

@@ -154,7 +154,7 @@ fn bad_inputs_are_typed() {
 }
 
 #[test]
-fn precomputed_derivatives_give_the_same_result_and_timing() {
+fn precomputed_derivatives_give_the_same_result() {
     let (scene, mut r) = default_scene_renderer().unwrap();
     let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
     let k = *r.intrinsics();
@@ -166,16 +166,170 @@ fn precomputed_derivatives_give_the_same_result_and_timing() {
     let mut det2 = Detector::new(k, DetectionConfig::default()).unwrap();
     det2.detect_with_derivatives(est.derivatives(), 0.1, CENTRE).unwrap();
     assert_eq!(det2.labels(), &labels[..]);
-    let n = 200;
+}
+
+/// Issue 6 benchmark: ≤ 0.5 ms per 182×128 pair from precomputed
+/// derivatives, single thread, release (run with `--release -- --ignored`).
+#[test]
+#[ignore = "timing: run in release"]
+fn timing_from_derivatives() {
+    let (scene, mut r) = default_scene_renderer().unwrap();
+    let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
+    let k = *r.intrinsics();
+    let mut est = crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
+    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO).unwrap();
+    let cfg: DetectionConfig = toml::from_str(&std::env::var("DETECT_CFG").unwrap_or_default()).unwrap();
+    let mut det = Detector::new(k, cfg).unwrap();
+    let d = est.derivatives().clone();
+    det.detect_with_derivatives(&d, 0.1, CENTRE).unwrap();
+    let n = 2000;
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t = std::time::Instant::now();
+        for _ in 0..n / 5 {
+            det.detect_with_derivatives(&d, 0.1, CENTRE).unwrap();
+        }
+        best = best.min(t.elapsed().as_secs_f64() / (n / 5) as f64 * 1e3);
+    }
+    PROF.with(|p| println!("{:?}", p.borrow().acc.map(|v| (v / n as f64 * 1e6).round())));
     let t = std::time::Instant::now();
-    for _ in 0..n {
+    for _ in 0..200 {
         det.detect(&p.f0, &p.f1, 0.1, CENTRE).unwrap();
     }
-    let full = t.elapsed().as_secs_f64() / n as f64 * 1e3;
-    let t = std::time::Instant::now();
-    for _ in 0..n {
-        det2.detect_with_derivatives(est.derivatives(), 0.1, CENTRE).unwrap();
+    let full = t.elapsed().as_secs_f64() / 200.0 * 1e3;
+    println!("detect {}×{}: {best:.3} ms from derivatives (best of 5 × {}), {full:.3} ms with smoothing + derivatives", k.width, k.height, n / 5);
+    if !cfg!(debug_assertions) {
+        assert!(best <= 0.5, "{best:.3} ms");
     }
-    let shared = t.elapsed().as_secs_f64() / n as f64 * 1e3;
-    println!("detect 182×128: {full:.3} ms with smoothing+derivatives, {shared:.3} ms from derivatives");
+}
+
+/// The four test cases of issue 6 on one scene.
+fn case_specs(scene: &Scene) -> Vec<(&'static str, PairSpec)> {
+    let cam0 = crate::scene::default_camera_pose();
+    let b = scene.moving_box.map(|b| b.start_pose.translation).unwrap_or(DVec3::ZERO);
+    vec![
+        ("lateral", PairSpec::default()),
+        (
+            "lateral-reverse",
+            PairSpec {
+                box_velocity: DVec3::new(0.0, -0.03, 0.0),
+                ..Default::default()
+            },
+        ),
+        (
+            "approaching",
+            PairSpec {
+                box_velocity: (cam0.translation - b).normalize() * 0.3,
+                ..Default::default()
+            },
+        ),
+        (
+            "static",
+            PairSpec {
+                box_velocity: DVec3::ZERO,
+                ..Default::default()
+            },
+        ),
+    ]
+}
+
+#[test]
+#[ignore = "diagnostic: prints every case on three scene seeds"]
+fn print_cases_over_seeds() {
+    for seed in [1u64, 2, 3] {
+        let scene = Scene::from_config(&crate::scene::SceneConfig {
+            seed,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut r = crate::render::Renderer::new(crate::scene::default_intrinsics(), &scene).unwrap();
+        for (name, spec) in case_specs(&scene) {
+            let p = render_pair(&mut r, &scene, &spec).unwrap();
+            let cfg: DetectionConfig = toml::from_str(&std::env::var("DETECT_CFG").unwrap_or_default()).unwrap();
+            let mut det = Detector::new(*r.intrinsics(), cfg).unwrap();
+            let s = det.detect(&p.f0, &p.f1, spec.frame_interval, CENTRE).unwrap();
+            let m = metrics(det.labels(), &p.gt_mask);
+            println!("{:?} {:?}", s.inverse_depth_plane, s.magnitude);
+            if std::env::var("DETECT_ASCII").is_ok_and(|v| v == name) {
+                let w = r.intrinsics().width;
+                let (mut u0, mut v0, mut u1, mut v1) = (w, usize::MAX, 0, 0);
+                for (k, &g) in p.gt_mask.iter().enumerate() {
+                    if g != 0 {
+                        (u0, v0, u1, v1) = (u0.min(k % w), v0.min(k / w), u1.max(k % w), v1.max(k / w));
+                    }
+                }
+                for v in v0.saturating_sub(8)..(v1 + 8).min(p.gt_mask.len() / w) {
+                    let line: String = (u0.saturating_sub(10)..(u1 + 10).min(w))
+                        .map(|u| match (det.labels()[v * w + u], p.gt_mask[v * w + u] != 0) {
+                            (1, true) => '#',
+                            (1, false) => '+',
+                            (_, true) => '-',
+                            _ => '.',
+                        })
+                        .collect();
+                    println!("{line}");
+                }
+            }
+            let divs: Vec<_> = det
+                .regions()
+                .iter()
+                .map(|r| (r.area_px, r.divergence.map(|v| (v * 1e3).round() / 1e3), r.background_divergence.map(|v| (v * 1e3).round() / 1e3)))
+                .collect();
+            println!(
+                "seed {seed} {name:16} iou {:.3} fp {:.4} flagged {:.4} rec {:.2} prec {:.2} labels {:?} decided {} viol {} {divs:?}",
+                m.iou.unwrap_or(f64::NAN),
+                m.false_positive_fraction,
+                m.flagged_fraction,
+                m.recall.unwrap_or(f64::NAN),
+                m.precision.unwrap_or(f64::NAN),
+                region_labels(det.regions()),
+                s.decided_samples,
+                s.data_violations
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore = "timing: per-stage breakdown"]
+fn timing_stages() {
+    let (scene, mut r) = default_scene_renderer().unwrap();
+    let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
+    let k = *r.intrinsics();
+    let mut est = crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
+    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO).unwrap();
+    let d = est.derivatives().clone();
+    let cfg = DetectionConfig::default();
+    let mut xs = Vec::new();
+    crate::motion::affine::column_positions(&d, &k, &mut xs);
+    let n = 300;
+    let time = |name: &str, f: &mut dyn FnMut()| {
+        let t = std::time::Instant::now();
+        for _ in 0..n {
+            f();
+        }
+        println!("{name}: {:.4} ms", t.elapsed().as_secs_f64() / n as f64 * 1e3);
+    };
+    time("accumulate", &mut || {
+        std::hint::black_box(accumulate(&d, &k, 2.0, Roi::full(&d), &xs, &UnitWeights));
+    });
+    let mut c = None;
+    let mut ps = data::PlaneScratch::default();
+    time("plane", &mut || c = data::fit_inverse_depth(&d, &k, CENTRE, &xs, 2.0, 4.0, 0.4, 3, &mut ps));
+    let model = RadialModel::plane(CENTRE, c.unwrap(), &k, &cfg);
+    let mut du = Vec::new();
+    time("energies", &mut || {
+        data::data_energies(&d, &k, &model, &cfg, &xs, &mut du);
+    });
+    let (mut tmp, mut agg) = (Vec::new(), Vec::new());
+    time("aggregate", &mut || data::aggregate(&du, d.width, d.height, 2, &mut tmp, &mut agg));
+    let mut icm = mrf::Icm::default();
+    let mut sweeps = 0;
+    time("icm", &mut || {
+        sweeps = icm.solve(&agg, d.width, d.height, 0.5, 5);
+    });
+    let active = agg.iter().filter(|v| !(v.abs() > 4.0)).count();
+    println!("icm: {sweeps} sweeps, {active} active of {}", agg.len());
+    let mut comps = regions::Components::default();
+    time("components", &mut || comps.label(&mut icm, 40));
 }

@@ -135,6 +135,11 @@ fn check_texture(name: &str, t: &TextureSpec) -> Result<(), RenderError> {
             "{name}: contrast must be in [0, 1)"
         )));
     }
+    if !(t.octave_gain.is_finite() && t.octave_gain > 0.0) {
+        return Err(RenderError::BadTexture(format!(
+            "{name}: octave gain must be finite and > 0"
+        )));
+    }
     if !(1..=7).contains(&t.octaves) {
         return Err(RenderError::BadTexture(format!(
             "{name}: octaves must be in 1..=7"
@@ -149,7 +154,7 @@ fn lambert(n: [f32; 3], l: [f32; 3], ambient: f32) -> f32 {
 }
 
 fn bake(size: u32, t: &TextureSpec) -> MipTexture {
-    MipTexture::bake(size, t.octaves, t.seed)
+    MipTexture::bake_with_gain(size, t.octaves, t.octave_gain as f32, t.seed)
 }
 
 impl Renderer {
@@ -529,7 +534,7 @@ impl Renderer {
                         &mut self.tile,
                     );
                 }
-                if std::env::var_os("NOSHADE").is_none() { raster::shade_tile::<S>(tw, th, &mut self.tile, &sh); }
+                raster::shade_tile::<S>(tw, th, &mut self.tile, &sh);
                 for j in 0..th {
                     let dst = (y0 + j) * w + x0;
                     let src = j * TILE;

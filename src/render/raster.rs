@@ -229,6 +229,8 @@ pub fn classify(t: &Setup, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<bool> {
 #[inline(always)]
 fn floorf(x: f32) -> f32 {
     const MAGIC: f32 = 12_582_912.0; // 1.5 · 2²³
+                                     // Not `clamp`: a NaN input must become a finite value here.
+    #[allow(clippy::manual_clamp)]
     let x = x.max(-4.0e6).min(4.0e6);
     let r = (x + MAGIC) - MAGIC;
     if r > x {
@@ -278,6 +280,7 @@ fn local_plane(p: &[f64; 3], txf: f64, tyf: f64) -> [f32; 3] {
     ]
 }
 
+#[allow(clippy::needless_range_loop)]
 impl<const S: usize> Local<S> {
     #[allow(clippy::needless_range_loop)]
     #[inline(always)]
@@ -521,26 +524,26 @@ pub fn cover_tile<const S: usize>(
         let (a, b) = (a as usize, b as usize);
         let cqr = &mut cq[rowp + a..rowp + b];
         let cidr = &mut cid[rowp + a..rowp + b];
-        let sqr = &mut sq[(rowp + a) * S..(rowp + b) * S];
-        let sidr = &mut sid[(rowp + a) * S..(rowp + b) * S];
-        for (n, ((cqp, cidp), (sqp, sip))) in cqr
+        let (sqr, _) = sq[(rowp + a) * S..(rowp + b) * S].as_chunks_mut::<S>();
+        let (sidr, _) = sid[(rowp + a) * S..(rowp + b) * S].as_chunks_mut::<S>();
+        let mut xl = a as f32 + 0.5;
+        for (((cqp, cidp), sqp), sip) in cqr
             .iter_mut()
             .zip(cidr.iter_mut())
-            .zip(sqr.chunks_exact_mut(S).zip(sidr.chunks_exact_mut(S)))
-            .enumerate()
+            .zip(sqr.iter_mut())
+            .zip(sidr.iter_mut())
         {
-            let xl = (a + n) as f32 + 0.5;
             let qc = pq[1] * xl + q_row;
-            if qc > *cqp {
-                *cqp = qc;
-                *cidp = id;
-            }
+            let win = qc > *cqp;
+            *cqp = if win { qc } else { *cqp };
+            *cidp = if win { id } else { *cidp };
             for k in 0..S {
                 let qk = qc + dq[k];
                 let pass = qk > sqp[k];
                 sqp[k] = if pass { qk } else { sqp[k] };
                 sip[k] = if pass { slot } else { sip[k] };
             }
+            xl += 1.0;
         }
     }
 }

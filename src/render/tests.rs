@@ -456,41 +456,12 @@ fn dump_default_frame() {
     }
 }
 
+/// Like [`timing_default_scene`] but counts this thread's CPU time
+/// (`/proc/thread-self/schedstat`, Linux), best of 5 runs, so that other
+/// processes on a shared machine inflate it less than wall-clock time.
 #[test]
 #[ignore]
-fn tmp_dump_raw() {
-    let scene = Scene::from_config(&SceneConfig::default()).unwrap();
-    let cam = crate::scene::default_camera_pose();
-    let tag = std::env::var("DUMP_TAG").unwrap_or("x".into());
-    for (w, h) in [(182usize, 128usize), (640, 480)] {
-        let k = Intrinsics::from_hfov(w, h, 35f64.to_radians()).unwrap();
-        let mut r = Renderer::new(k, &scene).unwrap();
-        let mut f = Frame::new(&k);
-        let mut out = Vec::new();
-        for n in 0..3 {
-            let b = scene.moving_box.unwrap().start_pose;
-            let p = Pose {
-                translation: b.translation + DVec3::new(0.0, 0.01 * n as f64, 0.0),
-                ..b
-            };
-            r.render(&cam, Some(&p), &mut f).unwrap();
-            for v in &f.gray.data {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-            for v in &f.depth.data {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-            for v in &f.ids {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-        }
-        std::fs::write(format!("/tmp/renderperf_{tag}_{w}.bin"), out).unwrap();
-    }
-}
-
-#[test]
-#[ignore]
-fn tmp_bench_cpu() {
+fn timing_default_scene_cpu() {
     let cpu_ns = || -> f64 {
         let s = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap();
         s.split_whitespace().next().unwrap().parse::<f64>().unwrap()
@@ -518,5 +489,69 @@ fn tmp_bench_cpu() {
             best = best.min((cpu_ns() - t0) * 1e-6 / n as f64);
         }
         println!("CPU {w}x{h}: {best:.4} ms/frame (best of 5)");
+    }
+}
+
+/// Fraction of floor pixels (with an all-floor 7×7 neighbourhood) whose
+/// gradient magnitude after the report's 5-tap Gaussian (σ = 0.75, §6.2)
+/// reaches `min_grad` gray levels per pixel (central differences).
+fn floor_gradient_fraction(f: &Frame, min_grad: f32) -> f64 {
+    const K: [f32; 5] = [0.0223211, 0.229742, 0.495015, 0.229742, 0.0223211];
+    let (w, h) = (f.width(), f.height());
+    let at = |d: &[f32], i: isize, j: isize| {
+        d[j.clamp(0, h as isize - 1) as usize * w + i.clamp(0, w as isize - 1) as usize]
+    };
+    let mut tmp = vec![0f32; w * h];
+    let mut sm = vec![0f32; w * h];
+    for j in 0..h as isize {
+        for i in 0..w as isize {
+            tmp[j as usize * w + i as usize] = (0..5)
+                .map(|t| K[t] * at(&f.gray.data, i + t as isize - 2, j))
+                .sum();
+        }
+    }
+    for j in 0..h as isize {
+        for i in 0..w as isize {
+            sm[j as usize * w + i as usize] =
+                (0..5).map(|t| K[t] * at(&tmp, i, j + t as isize - 2)).sum();
+        }
+    }
+    let (mut n, mut ok) = (0usize, 0usize);
+    for j in 3..h - 3 {
+        for i in 3..w - 3 {
+            let floor =
+                (j - 3..=j + 3).all(|y| (i - 3..=i + 3).all(|x| f.ids[y * w + x] == FLOOR_ID));
+            if !floor {
+                continue;
+            }
+            let gx = 0.5 * (sm[j * w + i + 1] - sm[j * w + i - 1]);
+            let gy = 0.5 * (sm[(j + 1) * w + i] - sm[(j - 1) * w + i]);
+            n += 1;
+            ok += ((gx * gx + gy * gy).sqrt() >= min_grad) as usize;
+        }
+    }
+    ok as f64 / n.max(1) as f64
+}
+
+#[test]
+fn dense_floor_has_gradient_everywhere_after_the_report_smoothing() {
+    // The estimators need gradient everywhere at their scale (§6.2: 5-tap
+    // Gaussian, σ = 0.75 px): at least 3 gray levels/pixel on 90% of the
+    // floor in the default view, for several seeds (dense floor texture).
+    let k = Intrinsics::report_default();
+    let cam = crate::scene::default_camera_pose();
+    for seed in [1, 2, 3] {
+        let scene = scene_with(|c| {
+            c.seed = seed;
+            c.floor.texture = crate::scene::TextureConfig::dense_floor();
+        });
+        let mut r = Renderer::new(k, &scene).unwrap();
+        let mut f = Frame::new(&k);
+        r.render(&cam, None, &mut f).unwrap();
+        let frac = floor_gradient_fraction(&f, 3.0);
+        assert!(
+            frac >= 0.9,
+            "seed {seed}: {frac:.3} of the floor has |grad| >= 3"
+        );
     }
 }

@@ -1,8 +1,9 @@
 //! Procedural textures baked into mipmapped tiles, sampled trilinearly.
 //!
 //! A texture is tileable value noise (smoothstep-interpolated random lattice
-//! values, several octaves each twice as coarse, amplitude ×1.5 per octave so
-//! that every scale carries gradient), normalised to [-1, 1]. It is baked
+//! values, several octaves each twice as coarse, amplitude ×`gain` per octave
+//! — 1.5 by default — so that every scale carries gradient), normalised to
+//! [-1, 1]. It is baked
 //! once at renderer creation into a power-of-two tile with a full box-filtered
 //! mip chain; per-pixel sampling is trilinear (bilinear in the two mip levels
 //! around the pixel's footprint), which removes texture aliasing — the
@@ -42,6 +43,12 @@ impl MipTexture {
     /// Bakes `octaves` of value noise into a `size × size` tile (`size` a
     /// power of two, at least `8 · 2^(octaves-1)`), with its mip chain.
     pub fn bake(size: u32, octaves: u32, seed: u64) -> MipTexture {
+        Self::bake_with_gain(size, octaves, 1.5, seed)
+    }
+
+    /// Like [`MipTexture::bake`] with amplitude ratio `gain` between each
+    /// octave and the next finer one (`bake` uses 1.5).
+    pub fn bake_with_gain(size: u32, octaves: u32, gain: f32, seed: u64) -> MipTexture {
         let n = size as usize;
         let mut base = vec![0.0f32; n * n];
         let mut amp = 1.0f32;
@@ -73,7 +80,7 @@ impl MipTexture {
                     base[j * n + i] += amp * (a + (b - a) * ty);
                 }
             }
-            amp *= 1.5;
+            amp *= gain;
         }
         let mean = base.iter().map(|&v| v as f64).sum::<f64>() / base.len() as f64;
         let max = base
@@ -188,8 +195,9 @@ impl MipTexture {
     #[inline(always)]
     fn bilinear_lanes(&self, lv: &Level, u: &[f32; LANES], v: &[f32; LANES]) -> [f32; LANES] {
         let side2 = 1usize << (2 * lv.shift);
-        let d = &self.data[lv.offset..lv.offset + side2];
         let m = (side2 - 1) as u32;
+        // Exactly `m + 1` texels: the masked indices below need no checks.
+        let d = &self.data[lv.offset..lv.offset + side2][..m as usize + 1];
         let mut idx = [[0u32; 4]; LANES];
         let mut tx = [0f32; LANES];
         let mut ty = [0f32; LANES];
@@ -282,6 +290,8 @@ fn floor_frac(x: f32) -> (i32, f32) {
 #[inline(always)]
 fn floor_frac_lane(x: f32) -> (i32, f32) {
     const MAGIC: f32 = 12_582_912.0; // 1.5 · 2²³
+                                     // Not `clamp`: a NaN input must become a finite value here.
+    #[allow(clippy::manual_clamp)]
     let x = x.max(-4.0e6).min(4.0e6);
     let t = x + MAGIC;
     let r = (t.to_bits() as i32).wrapping_sub(0x4B40_0000);

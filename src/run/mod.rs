@@ -214,7 +214,13 @@ pub fn setup_error(loaded: &LoadedScenario, e: SetupError) -> InputError {
         SetupError::Field(f) => InputError::from_field(&loaded.source, &loaded.text, &f),
         SetupError::Robot(r) => match r.as_field_error() {
             Some(f) => InputError::from_field(&loaded.source, &loaded.text, &f.in_section("robot")),
-            None => InputError::plain(loaded.scenario.robot.urdf.clone(), r.to_string()),
+            // The URDF's own error names its file (and line and column for
+            // XML errors); it is reported at the scenario's `robot.urdf`.
+            None => InputError::from_field(
+                &loaded.source,
+                &loaded.text,
+                &crate::error::FieldError::new("robot.urdf", r.to_string()),
+            ),
         },
     }
 }

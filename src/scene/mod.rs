@@ -40,6 +40,8 @@ pub struct TextureSpec {
     pub contrast: f64,
     /// Number of octaves (1–7).
     pub octaves: u32,
+    /// Amplitude ratio of each octave to the next finer one (> 0).
+    pub octave_gain: f64,
     /// Seed of the noise lattice.
     pub seed: u64,
 }
@@ -188,6 +190,7 @@ fn spec(t: &TextureConfig, seed: u64) -> TextureSpec {
         scale: t.scale,
         contrast: t.contrast,
         octaves: t.octaves,
+        octave_gain: t.octave_gain,
         seed,
     }
 }

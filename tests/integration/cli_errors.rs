@@ -228,3 +228,41 @@ fn list_show_validate_help() {
     let out = dynservo(&["inspect", "shown.toml"], &d);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Every field `dynservo show` prints is documented in docs/scenarios.md
+/// under its section's heading.
+#[test]
+fn scenario_docs_cover_every_field() {
+    let d = tmpdir("docs");
+    std::fs::write(
+        d.join("all.toml"),
+        "[scenario]\nname = \"all\"\nworld = \"robot\"\n[law]\nname = \"vel22\"\nlambda = 1.0\n[detection]\n",
+    )
+    .unwrap();
+    let out = dynservo(&["show", "all.toml"], &d);
+    assert!(out.status.success());
+    let shown: toml::Table = toml::from_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/scenarios.md")).unwrap();
+    fn walk(prefix: &str, t: &toml::Table, docs: &str, missing: &mut Vec<String>) {
+        let heading = format!("`[{prefix}]`");
+        let section = docs.split(&heading).nth(1).map(|s| s.split("\n#").next().unwrap_or(""));
+        for (k, v) in t {
+            let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            match v {
+                toml::Value::Table(sub) => walk(&path, sub, docs, missing),
+                _ => {
+                    if !section.is_some_and(|s| s.contains(&format!("| `{k}` |"))) {
+                        missing.push(path);
+                    }
+                }
+            }
+        }
+    }
+    let mut missing = Vec::new();
+    for (k, v) in &shown {
+        if let toml::Value::Table(t) = v {
+            walk(k, t, &docs, &mut missing);
+        }
+    }
+    assert!(missing.is_empty(), "undocumented fields: {missing:?}");
+}

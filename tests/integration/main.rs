@@ -3,5 +3,6 @@
 
 mod cli_errors;
 mod common;
+mod detection;
 mod kinematic_paper;
 mod robot;

@@ -113,7 +113,7 @@ fn bad_robot_inputs_are_clear_errors() {
     robot_bad(&d, "camlink.toml", "camera_link = \"no_such_link\"", &["no_such_link"]);
     let five = good.replacen("type=\"prismatic\"", "type=\"fixed\"", 1);
     std::fs::write(d.join("five.urdf"), five).unwrap();
-    robot_bad(&d, "five.toml", "urdf = \"five.urdf\"", &["five.urdf", "six"]);
+    robot_bad(&d, "five.toml", "urdf = \"five.urdf\"", &["five.urdf", "exactly 6 actuated joints"]);
     // Start pose outside the joint limits: located in the scenario file.
     let p = d.join("limits.toml");
     std::fs::write(&p, ROBOT.replace("URDF_LINE", "").replace("1.047, 0.0]", "3.0, 0.0]")).unwrap();
