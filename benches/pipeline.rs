@@ -10,7 +10,9 @@ fn all(c: &mut Criterion) {
         if case.group == "scenario" {
             g.sample_size(10);
         }
-        g.bench_function(id.trim_start_matches(&format!("{}/", case.group)), |b| b.iter(|| (case.run)()));
+        g.bench_function(id.trim_start_matches(&format!("{}/", case.group)), |b| {
+            b.iter(|| (case.run)())
+        });
         g.finish();
     }
 }

@@ -8,6 +8,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod camera;
 pub mod cli;
 pub mod control;
@@ -23,4 +24,3 @@ pub mod run;
 pub mod scenario;
 pub mod scene;
 pub mod world;
-pub mod bench;

@@ -14,7 +14,11 @@ const SIZES: [(usize, usize); 3] = [(182, 128), (320, 240), (640, 480)];
 
 fn pair(k: &Intrinsics) -> (GrayImage, GrayImage) {
     let a = AffineParams([0.5 / k.fx, 0.002, 0.001, -0.3 / k.fx, -0.001, 0.002]);
-    let opt = PairOptions { noise_sigma: 1.0, noise_seed: 7, ..PairOptions::default() };
+    let opt = PairOptions {
+        noise_sigma: 1.0,
+        noise_seed: 7,
+        ..PairOptions::default()
+    };
     affine_pair(k, &Texture::standard(1), &a, &opt).expect("synthetic pair")
 }
 
@@ -37,10 +41,21 @@ fn motion_cases(out: &mut Vec<Case>) {
         });
         for (method, name, target) in [
             (Method::Foe, "estimator: smoothing+derivatives+FOE", None),
-            (Method::Affine, "estimator: smoothing+derivatives+FOE+plain affine", Some(0.5)),
-            (Method::Robust, "estimator: robust multiresolution", Some(3.0)),
+            (
+                Method::Affine,
+                "estimator: smoothing+derivatives+FOE+plain affine",
+                Some(0.5),
+            ),
+            (
+                Method::Robust,
+                "estimator: robust multiresolution",
+                Some(3.0),
+            ),
         ] {
-            let cfg = EstimatorConfig { method, ..EstimatorConfig::default() };
+            let cfg = EstimatorConfig {
+                method,
+                ..EstimatorConfig::default()
+            };
             let mut est = Estimator::new(k, cfg).expect("estimator");
             let (b0, b1) = (f0.clone(), f1.clone());
             out.push(Case {
@@ -76,11 +91,17 @@ fn render_cases(out: &mut Vec<Case>) {
 }
 
 fn robot_cases(out: &mut Vec<Case>) {
-    let Ok(loaded) = crate::scenario::load("robot-vel22-discrete") else { return };
+    let Ok(loaded) = crate::scenario::load("robot-vel22-discrete") else {
+        return;
+    };
     let sc = loaded.scenario.clone();
-    let Ok(k) = sc.camera.intrinsics() else { return };
+    let Ok(k) = sc.camera.intrinsics() else {
+        return;
+    };
     let Ok(law) = Law::new(&sc.law) else { return };
-    let Ok(mut exp) = crate::run::robot_experiment(&loaded, k) else { return };
+    let Ok(mut exp) = crate::run::robot_experiment(&loaded, k) else {
+        return;
+    };
     let mut rot = PanTilt::ZERO;
     let mut i = 0;
     out.push(Case {
@@ -103,7 +124,9 @@ fn robot_cases(out: &mut Vec<Case>) {
 }
 
 fn scenario_case(out: &mut Vec<Case>, name: &'static str, target: f64) {
-    let Ok(loaded) = crate::scenario::load(name) else { return };
+    let Ok(loaded) = crate::scenario::load(name) else {
+        return;
+    };
     let dir = std::env::temp_dir().join(format!("dynservo-bench-{}", std::process::id()));
     out.push(Case {
         group: "scenario",

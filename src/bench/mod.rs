@@ -57,9 +57,16 @@ pub fn print_table(quick: bool) {
     println!("|---|---|---|---:|---:|---:|");
     for mut c in cases() {
         let heavy = c.group == "scenario";
-        let (m, lo) = if heavy { time_case(&mut c, 1, if quick { 2 } else { 5 }) } else { time_case(&mut c, warmup, reps) };
+        let (m, lo) = if heavy {
+            time_case(&mut c, 1, if quick { 2 } else { 5 })
+        } else {
+            time_case(&mut c, warmup, reps)
+        };
         let size = c.size.map_or("-".to_string(), |(w, h)| format!("{w}×{h}"));
         let target = c.target_ms.map_or("-".to_string(), |t| format!("≤ {t}"));
-        println!("| {} | {} | {size} | {m:.3} | {lo:.3} | {target} |", c.group, c.name);
+        println!(
+            "| {} | {} | {size} | {m:.3} | {lo:.3} | {target} |",
+            c.group, c.name
+        );
     }
 }

@@ -19,7 +19,12 @@ pub fn estimate(a: &EstimateArgs) -> Result<(), RunError> {
         "foe" => Method::Foe,
         "affine" => Method::Affine,
         "robust" => Method::Robust,
-        other => return Err(input("--method", format!("unknown method {other:?} (foe, affine or robust)"))),
+        other => {
+            return Err(input(
+                "--method",
+                format!("unknown method {other:?} (foe, affine or robust)"),
+            ))
+        }
     };
     let k = match (a.fx, a.fy, a.cx, a.cy, a.fov) {
         (Some(fx), Some(fy), Some(cx), Some(cy), _) => Some((fx, fy, cx, cy)),
@@ -29,12 +34,14 @@ pub fn estimate(a: &EstimateArgs) -> Result<(), RunError> {
         .map(|img| (img.width, img.height))
         .map_err(|e| input(&a.frame1.display().to_string(), e.message))?;
     let intrinsics = match (k, a.fov) {
-        (Some((fx, fy, cx, cy)), _) => {
-            Some(Intrinsics::new(w, h, fx, fy, cx, cy).map_err(|e| input("--fx/--fy/--cx/--cy", e.to_string()))?)
-        }
-        (None, Some(fov)) => {
-            Some(Intrinsics::from_hfov(w, h, fov.to_radians()).map_err(|e| input("--fov", e.to_string()))?)
-        }
+        (Some((fx, fy, cx, cy)), _) => Some(
+            Intrinsics::new(w, h, fx, fy, cx, cy)
+                .map_err(|e| input("--fx/--fy/--cx/--cy", e.to_string()))?,
+        ),
+        (None, Some(fov)) => Some(
+            Intrinsics::from_hfov(w, h, fov.to_radians())
+                .map_err(|e| input("--fov", e.to_string()))?,
+        ),
         (None, None) => None,
     };
     let report = estimate_files(&a.frame1, &a.frame2, intrinsics, method)
@@ -54,23 +61,40 @@ pub fn render(scenario_name: &str, out: &Path, frame: u32) -> Result<(), RunErro
     let loaded = scenario::load(scenario_name)?;
     let sc = &loaded.scenario;
     if sc.scenario.world != WorldKind::Robot {
-        return Err(input(&loaded.source, "field `scenario.world`: `render` needs a robot-world scenario (it has a scene)"));
+        return Err(input(
+            &loaded.source,
+            "field `scenario.world`: `render` needs a robot-world scenario (it has a scene)",
+        ));
     }
     std::fs::File::create(out)
         .map_err(|e| input(&out.display().to_string(), format!("cannot write PNG: {e}")))?;
-    let camera = sc
-        .camera
-        .intrinsics()
-        .map_err(|e| RunError::Input(InputError::from_field(&loaded.source, &loaded.text, &e.in_section("camera"))))?;
-    let law = crate::control::Law::new(&sc.law)
-        .map_err(|e| RunError::Input(InputError::from_field(&loaded.source, &loaded.text, &e.in_section("law"))))?;
+    let camera = sc.camera.intrinsics().map_err(|e| {
+        RunError::Input(InputError::from_field(
+            &loaded.source,
+            &loaded.text,
+            &e.in_section("camera"),
+        ))
+    })?;
+    let law = crate::control::Law::new(&sc.law).map_err(|e| {
+        RunError::Input(InputError::from_field(
+            &loaded.source,
+            &loaded.text,
+            &e.in_section("law"),
+        ))
+    })?;
     let mut exp = crate::run::robot_experiment(&loaded, camera)?;
     let mut rotation = PanTilt::ZERO;
     for k in 0..=frame {
-        exp.iterate(k, &law, &mut rotation, None).map_err(|e| RunError::Failed(format!("robot run failed: {e}")))?;
+        exp.iterate(k, &law, &mut rotation, None)
+            .map_err(|e| RunError::Failed(format!("robot run failed: {e}")))?;
     }
     crate::motion::io::write_png_gray(out, &exp.frames()[0].gray)
         .map_err(|e| input(&e.path.display().to_string(), e.message))?;
-    println!("wrote {} ({}×{}, iteration {frame})", out.display(), camera.width, camera.height);
+    println!(
+        "wrote {} ({}×{}, iteration {frame})",
+        out.display(),
+        camera.width,
+        camera.height
+    );
     Ok(())
 }

@@ -58,7 +58,11 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             Ok(())
         }
         Command::Estimate(a) => estimate::estimate(&a),
-        Command::Render { scenario, out, frame } => estimate::render(&scenario, &out, frame),
+        Command::Render {
+            scenario,
+            out,
+            frame,
+        } => estimate::render(&scenario, &out, frame),
         Command::Bench { quick } => {
             crate::bench::print_table(quick);
             Ok(())

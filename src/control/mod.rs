@@ -171,6 +171,11 @@ impl Law {
     }
 }
 
+/// The common form of Eqs. 20 and 22: `(A, B)ᵀ = ½ [[0, −τc], [τc, 0]] r`.
+pub(crate) fn half_tau_rotation(tau: f64, r: [f64; 2]) -> PanTilt {
+    PanTilt::new(0.5 * (-tau * r[1]), 0.5 * (tau * r[0]))
+}
+
 /// `1/τc` from an affine observation (Eq. 17), checked positive and finite:
 /// the velocity laws multiply by τc, which needs an approaching camera.
 pub(crate) fn checked_tau(inv_tau: f64) -> Result<f64, Degeneracy> {

@@ -14,8 +14,8 @@
 //! itself with gain `½ (1 + λτc)`: the loop loses stability when `λτc > 1`
 //! (see `scenarios/vel20-deep-scene.toml` and docs/scenarios.md).
 
-use super::{checked_tau, Command, LawOutput};
-use crate::observation::{AffineObservation, Degeneracy, PanTilt};
+use super::{checked_tau, half_tau_rotation, Command, LawOutput};
+use crate::observation::{AffineObservation, Degeneracy};
 
 /// Eq. 20. Needs `1/τc > 0` (an approaching camera).
 pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degeneracy> {
@@ -28,10 +28,8 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     let tau = checked_tau(p.inv_tau())?;
     let (a1, a4) = (p.a1(), p.a4());
     let r = [-lambda * a1 - a1 / tau, -lambda * a4 - a4 / tau];
-    let a = 0.5 * (-tau * r[1]);
-    let b = 0.5 * (tau * r[0]);
     Ok(LawOutput {
-        command: Command::Velocity(PanTilt::new(a, b)),
+        command: Command::Velocity(half_tau_rotation(tau, r)),
         task: [a1, a4],
     })
 }
@@ -39,7 +37,7 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::observation::AffineParams;
+    use crate::observation::{AffineParams, PanTilt};
 
     #[test]
     fn zero_command_at_goal() {

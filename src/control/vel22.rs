@@ -13,8 +13,8 @@
 //!
 //! In discrete control (`A_obs = B_obs = 0`) it coincides with Eq. 20.
 
-use super::{checked_tau, Command, LawOutput};
-use crate::observation::{AffineObservation, Degeneracy, PanTilt};
+use super::{checked_tau, half_tau_rotation, Command, LawOutput};
+use crate::observation::{AffineObservation, Degeneracy};
 
 /// `(U_z, V_z)` from an affine observation (the relation under Eq. 22).
 pub fn translation_over_depth(obs: &AffineObservation) -> [f64; 2] {
@@ -33,10 +33,8 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     let tau = checked_tau(p.inv_tau())?;
     let [uz, vz] = translation_over_depth(obs);
     let r = [lambda * uz - p.a1() / tau, lambda * vz - p.a4() / tau];
-    let a = 0.5 * (-tau * r[1]);
-    let b = 0.5 * (tau * r[0]);
     Ok(LawOutput {
-        command: Command::Velocity(PanTilt::new(a, b)),
+        command: Command::Velocity(half_tau_rotation(tau, r)),
         task: [uz, vz],
     })
 }
@@ -44,7 +42,7 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::observation::AffineParams;
+    use crate::observation::{AffineParams, PanTilt};
 
     #[test]
     fn zero_command_at_goal() {

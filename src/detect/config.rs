@@ -15,11 +15,13 @@ pub struct DetectionConfig {
     /// Derivative cell size `n` (`n × n × 2`) when the detector computes the
     /// derivatives itself (default 4, as §6.2).
     pub cell: usize,
-    /// Samples where `|cos∠(n, p − FOE)|` is below this take no decision:
-    /// the radial model predicts almost no normal flow there and a small FOE
-    /// error flips its sign (default 0.2).
+    /// Sign test only (no magnitude bound): samples where
+    /// `|cos∠(n, p − FOE)|` is below this take no decision: the radial model
+    /// predicts almost no normal flow there and a small FOE error flips its
+    /// sign (default 0.2). With a magnitude bound these samples decide.
     pub min_alignment_cos: f64,
-    /// Samples closer than this to the FOE take no decision (pixels, default 3).
+    /// Sign test only: samples closer than this to the FOE take no decision
+    /// (pixels, default 3).
     pub min_foe_distance_px: f64,
     /// Normal-flow residual (distance of the measured normal flow to the
     /// interval allowed for a static point) at which the two labels have equal
@@ -146,16 +148,25 @@ impl DetectionConfig {
     pub fn validate(&self) -> Result<(), FieldError> {
         non_negative("gradient_threshold", self.gradient_threshold)?;
         if !(2..=8).contains(&self.cell) {
-            return Err(FieldError::new("cell", format!("must be in 2..=8 (got {})", self.cell)));
+            return Err(FieldError::new(
+                "cell",
+                format!("must be in 2..=8 (got {})", self.cell),
+            ));
         }
         let c = finite("min_alignment_cos", self.min_alignment_cos)?;
         if !(0.0..1.0).contains(&c) {
-            return Err(FieldError::new("min_alignment_cos", format!("must be in [0, 1) (got {c})")));
+            return Err(FieldError::new(
+                "min_alignment_cos",
+                format!("must be in [0, 1) (got {c})"),
+            ));
         }
         non_negative("min_foe_distance_px", self.min_foe_distance_px)?;
         positive("residual_threshold_px", self.residual_threshold_px)?;
         if positive("max_energy", self.max_energy)? < 1.0 {
-            return Err(FieldError::new("max_energy", format!("must be ≥ 1 (got {})", self.max_energy)));
+            return Err(FieldError::new(
+                "max_energy",
+                format!("must be ≥ 1 (got {})", self.max_energy),
+            ));
         }
         non_negative("confidence_gradient", self.confidence_gradient)?;
         non_negative("mrf_beta", self.mrf_beta)?;
@@ -166,19 +177,28 @@ impl DetectionConfig {
             ));
         }
         if self.icm_sweeps > 100 {
-            return Err(FieldError::new("icm_sweeps", format!("must be ≤ 100 (got {})", self.icm_sweeps)));
+            return Err(FieldError::new(
+                "icm_sweeps",
+                format!("must be ≤ 100 (got {})", self.icm_sweeps),
+            ));
         }
         let zmin = positive("min_depth", self.min_depth)?;
         let zmax = positive("max_depth", self.max_depth)?;
         if zmax <= zmin {
-            return Err(FieldError::new("max_depth", format!("must exceed min_depth ({zmin}) (got {zmax})")));
+            return Err(FieldError::new(
+                "max_depth",
+                format!("must exceed min_depth ({zmin}) (got {zmax})"),
+            ));
         }
         positive("reference_depth", self.reference_depth)?;
         non_negative("magnitude_margin", self.magnitude_margin)?;
         non_negative("near_fraction", self.near_fraction)?;
         let f = finite("far_fraction", self.far_fraction)?;
         if !(0.0..1.0).contains(&f) {
-            return Err(FieldError::new("far_fraction", format!("must be in [0, 1) (got {f})")));
+            return Err(FieldError::new(
+                "far_fraction",
+                format!("must be in [0, 1) (got {f})"),
+            ));
         }
         positive("plane_robust_scale_px", self.plane_robust_scale_px)?;
         if self.plane_passes > 10 {
@@ -193,7 +213,10 @@ impl DetectionConfig {
                 format!("must be ≤ 10 (got {})", self.refine_passes),
             ));
         }
-        for (f, v) in [("refine_margin", self.refine_margin), ("refine_support_radius", self.refine_support_radius)] {
+        for (f, v) in [
+            ("refine_margin", self.refine_margin),
+            ("refine_support_radius", self.refine_support_radius),
+        ] {
             if v > 32 {
                 return Err(FieldError::new(f, format!("must be ≤ 32 (got {v})")));
             }

@@ -87,7 +87,8 @@ impl RadialModel {
     /// over the image corners.
     pub fn plane(foe: FocalPoint, c: [f64; 3], cam: &Intrinsics, cfg: &DetectionConfig) -> Self {
         let (x0, x1, y0, y1) = cam.focal_bounds();
-        let ks = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)].map(|(x, y)| (c[0] + c[1] * x + c[2] * y).max(0.0));
+        let ks = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
+            .map(|(x, y)| (c[0] + c[1] * x + c[2] * y).max(0.0));
         let lo = 1.0 - cfg.far_fraction;
         let hi = 1.0 + cfg.near_fraction;
         Self {
@@ -115,9 +116,9 @@ pub struct DataCounts {
 }
 
 /// Sample stride (both directions) of the plane fit: the `n × n` derivative
-/// cells at stride 1 overlap, so every second row and column carries nearly
-/// all the information at a quarter of the cost.
-const FIT_STRIDE: usize = 2;
+/// cells at stride 1 overlap, so every third row and column (~2 500 samples
+/// for three unknowns) carries nearly all the information at a ninth of the cost.
+const FIT_STRIDE: usize = 3;
 
 /// Fits the inverse-depth plane `k(x, y) = c0 + c1 x + c2 y` (per frame, focal
 /// `x, y`) of a static planar scene translating towards `foe` (module
@@ -128,7 +129,7 @@ const FIT_STRIDE: usize = 2;
 /// re-weighted passes with Tukey's biweight of the normal-flow residual, the
 /// scale halving from `2^(passes−1) · tukey_px` down to `tukey_px` pixels per
 /// frame (graduated, so that the first robust pass still sees the floor when
-/// the plain fit is biased), on every second sample of every second row. `xs` from
+/// the plain fit is biased), on every third sample of every third row. `xs` from
 /// [`crate::motion::affine::column_positions`]. `None` when the system is
 /// singular or the plane is not positive at the image centre.
 #[allow(clippy::too_many_arguments)]
@@ -158,7 +159,8 @@ pub fn fit_inverse_depth(
         for i in (0..d.width.min(xs.len())).step_by(FIT_STRIDE) {
             let (ix, iy, it) = (d.ix[base + i], d.iy[base + i], d.it[base + i]);
             let gp2 = ix * ix + iy * iy;
-            if !(gp2 > thr2 && gp2 < f32::INFINITY) || !it.is_finite() {
+            let ok = gp2 > thr2 && gp2 < f32::INFINITY && it.is_finite();
+            if !ok {
                 continue;
             }
             let x = xs[i];
@@ -178,27 +180,41 @@ pub fn fit_inverse_depth(
         let mut a = [0.0f64; 6];
         let mut b = [0.0f64; 3];
         let cc = c.unwrap_or([0.0; 3]);
-        let robust = c.is_some();
-        for (((((&x, &y), &s), &it), &ig2), &w0) in sc.x.iter().zip(&sc.y).zip(&sc.s).zip(&sc.it).zip(&sc.ig2).zip(&sc.w0) {
-            let w = if robust {
-                let e = s * (cc[0] + cc[1] * x + cc[2] * y) + it;
-                let t = (1.0 - e * e * ig2 * inv_c2).max(0.0);
-                t * t * w0
-            } else {
-                w0
-            };
-            let (ws, x, y) = (w as f64 * s as f64, x as f64, y as f64);
-            let ws2 = ws * s as f64;
-            let wt = -ws * it as f64;
-            a[0] += ws2;
-            a[1] += ws2 * x;
-            a[2] += ws2 * y;
-            a[3] += ws2 * x * x;
-            a[4] += ws2 * x * y;
-            a[5] += ws2 * y * y;
-            b[0] += wt;
-            b[1] += wt * x;
-            b[2] += wt * y;
+        // Robust passes only: the plain one has Tukey factor 1.
+        let on = c.is_some() as u32 as f32;
+        let n = sc.x.len();
+        // f32 sums over chunks (vectorisable), f64 across chunks.
+        for start in (0..n).step_by(256) {
+            let e = (start + 256).min(n);
+            let (x, y, s, it, ig2, w0) = (
+                &sc.x[start..e],
+                &sc.y[start..e],
+                &sc.s[start..e],
+                &sc.it[start..e],
+                &sc.ig2[start..e],
+                &sc.w0[start..e],
+            );
+            let mut acc = [0.0f32; 9];
+            for q in 0..x.len() {
+                let (x, y, s, it) = (x[q], y[q], s[q], it[q]);
+                let r = s * (cc[0] + cc[1] * x + cc[2] * y) + it;
+                let t = (1.0 - on * r * r * ig2[q] * inv_c2).max(0.0);
+                let ws = t * t * w0[q] * s;
+                let ws2 = ws * s;
+                let wt = -ws * it;
+                acc[0] += ws2;
+                acc[1] += ws2 * x;
+                acc[2] += ws2 * y;
+                acc[3] += ws2 * x * x;
+                acc[4] += ws2 * x * y;
+                acc[5] += ws2 * y * y;
+                acc[6] += wt;
+                acc[7] += wt * x;
+                acc[8] += wt * y;
+            }
+            for (v, &w) in a.iter_mut().chain(b.iter_mut()).zip(&acc) {
+                *v += w as f64;
+            }
         }
         let sol = solve3(&a, &b)?;
         c = Some(sol.map(|v| v as f32));
@@ -221,7 +237,14 @@ pub struct PlaneScratch {
 
 impl PlaneScratch {
     fn clear(&mut self) {
-        for v in [&mut self.x, &mut self.y, &mut self.s, &mut self.it, &mut self.ig2, &mut self.w0] {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.s,
+            &mut self.it,
+            &mut self.ig2,
+            &mut self.w0,
+        ] {
             v.clear();
         }
     }
@@ -231,20 +254,21 @@ impl PlaneScratch {
 /// a11, a12, a22)` by Cholesky; `None` when not positive definite.
 fn solve3(a: &[f64; 6], b: &[f64; 3]) -> Option<[f64; 3]> {
     let (a00, a01, a02, a11, a12, a22) = (a[0], a[1], a[2], a[3], a[4], a[5]);
-    if !(a00 > 0.0) {
+    let above = |v: f64, t: f64| v.partial_cmp(&t) == Some(std::cmp::Ordering::Greater);
+    if !above(a00, 0.0) {
         return None;
     }
     let l00 = a00.sqrt();
     let l10 = a01 / l00;
     let l20 = a02 / l00;
     let d1 = a11 - l10 * l10;
-    if !(d1 > 1e-12 * a11.abs().max(1e-300)) {
+    if !above(d1, 1e-12 * a11.abs().max(1e-300)) {
         return None;
     }
     let l11 = d1.sqrt();
     let l21 = (a12 - l20 * l10) / l11;
     let d2 = a22 - l20 * l20 - l21 * l21;
-    if !(d2 > 1e-12 * a22.abs().max(1e-300)) {
+    if !above(d2, 1e-12 * a22.abs().max(1e-300)) {
         return None;
     }
     let l22 = d2.sqrt();
@@ -293,7 +317,10 @@ pub fn data_energies(
     let (fx, fy) = (cam.fx as f32, cam.fy as f32);
     let (k_lo, k_hi) = (model.k_lo as f32, model.k_hi.min(1e30) as f32);
     let plane = model.plane.map(|c| c.map(|v| v as f32));
-    let (flo, fhi) = (model.plane_factors.0 as f32, model.plane_factors.1.min(1e30) as f32);
+    let (flo, fhi) = (
+        model.plane_factors.0 as f32,
+        model.plane_factors.1.min(1e30) as f32,
+    );
     let off = d.offset();
     let (ex, ey) = (model.foe.x as f32, model.foe.y as f32);
     let mut decided = 0usize;
@@ -319,7 +346,11 @@ pub fn data_energies(
                 let s = fx * ix * (x - ex) + fy * iy * dy;
                 let kp = (p0 + p1 * x).max(0.0);
                 let (kl, kh) = (kp * flo, kp * fhi);
-                let (lo, hi) = if s > 0.0 { (kl * s, kh * s) } else { (kh * s, kl * s) };
+                let (lo, hi) = if s > 0.0 {
+                    (kl * s, kh * s)
+                } else {
+                    (kh * s, kl * s)
+                };
                 let m = -it;
                 let e = (lo - m).max(m - hi).max(0.0);
                 let g = gp2.max(f32::MIN_POSITIVE);
@@ -336,7 +367,8 @@ pub fn data_energies(
         }
         for ((((o, &x), &ix), &iy), &it) in out.iter_mut().zip(xs).zip(rx).zip(ry).zip(rt) {
             let gp2 = ix * ix + iy * iy;
-            if !(gp2 > thr2) || !gp2.is_finite() || !it.is_finite() {
+            let ok = gp2 > thr2 && gp2.is_finite() && it.is_finite();
+            if !ok {
                 continue;
             }
             let dx = x - ex;
@@ -346,7 +378,11 @@ pub fn data_energies(
             if rho2 < rmin * rmin || s * s < cos2 * (gx * gx + gy * gy) * rho2 {
                 continue;
             }
-            let (lo, hi) = if s > 0.0 { (k_lo * s, k_hi * s) } else { (k_hi * s, k_lo * s) };
+            let (lo, hi) = if s > 0.0 {
+                (k_lo * s, k_hi * s)
+            } else {
+                (k_hi * s, k_lo * s)
+            };
             let m = -it;
             let e = (lo - m).max(m - hi).max(0.0);
             let r2 = e * e / gp2 * inv_r02;
@@ -384,7 +420,11 @@ pub fn aggregate(du: &[f32], w: usize, h: usize, r: usize, tmp: &mut Vec<f32>, o
             let inner = &mut dst[r..w - r];
             inner.copy_from_slice(&src[r..w - r]);
             for o in 1..=r {
-                for ((d, &a), &b) in inner.iter_mut().zip(&src[r - o..w - r - o]).zip(&src[r + o..w - r + o]) {
+                for ((d, &a), &b) in inner
+                    .iter_mut()
+                    .zip(&src[r - o..w - r - o])
+                    .zip(&src[r + o..w - r + o])
+                {
                     *d += a + b;
                 }
             }
@@ -422,7 +462,13 @@ mod tests {
         }
     }
 
-    fn energies(d: &Derivatives, cam: &Intrinsics, m: &RadialModel, cfg: &DetectionConfig, du: &mut Vec<f32>) -> DataCounts {
+    fn energies(
+        d: &Derivatives,
+        cam: &Intrinsics,
+        m: &RadialModel,
+        cfg: &DetectionConfig,
+        du: &mut Vec<f32>,
+    ) -> DataCounts {
         let mut xs = Vec::new();
         crate::motion::affine::column_positions(d, cam, &mut xs);
         data_energies(d, cam, m, cfg, &xs, du)
@@ -442,7 +488,13 @@ mod tests {
         let mut du = Vec::new();
         // Gradient +x (10 gray/px); outward flow 0.3 px/frame → It = −3: consistent.
         let c = energies(&one_sample(10.0, 0.0, -3.0), &cam, &sign, &cfg, &mut du);
-        assert_eq!(c, DataCounts { decided: 1, violations: 0 });
+        assert_eq!(
+            c,
+            DataCounts {
+                decided: 1,
+                violations: 0
+            }
+        );
         assert!((du[0] - 1.0).abs() < 1e-6);
         // Inward flow 0.5 px/frame: residual 0.5 px = 2.5 r₀ → ΔU = 1 − 6.25 capped at −3.
         energies(&one_sample(10.0, 0.0, 5.0), &cam, &sign, &cfg, &mut du);
@@ -496,7 +548,9 @@ mod tests {
         column_positions_for(&d, &cam, &mut xs);
         let mut state = 7u64;
         let mut rnd = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 33) as f64 / (1u64 << 31) as f64) as f32
         };
         for j in 0..d.height {
@@ -508,18 +562,47 @@ mod tests {
                 let k = truth[0] as f32 + truth[1] as f32 * x + truth[2] as f32 * y;
                 let s = 80.0 * ix * (x - foe.x as f32) + 80.0 * iy * (y - foe.y as f32);
                 // A block of outliers moving 1 px/frame to the right.
-                let it = if (10..20).contains(&j) && x > 0.05 && x < 0.15 { -ix } else { -k * s };
+                let it = if (10..20).contains(&j) && x > 0.05 && x < 0.15 {
+                    -ix
+                } else {
+                    -k * s
+                };
                 d.ix.push(ix);
                 d.iy.push(iy);
                 d.it.push(it);
             }
         }
-        let c = fit_inverse_depth(&d, &cam, foe, &xs, 2.0, 4.0, 0.4, 3, &mut PlaneScratch::default()).unwrap();
+        let c = fit_inverse_depth(
+            &d,
+            &cam,
+            foe,
+            &xs,
+            2.0,
+            4.0,
+            0.4,
+            3,
+            &mut PlaneScratch::default(),
+        )
+        .unwrap();
         for (a, b) in c.iter().zip(truth) {
             assert!((a - b).abs() < 2e-4, "{c:?} vs {truth:?}");
         }
-        let plain = fit_inverse_depth(&d, &cam, foe, &xs, 2.0, 4.0, 0.4, 0, &mut PlaneScratch::default()).unwrap();
-        assert!((plain[0] - truth[0]).abs() > (c[0] - truth[0]).abs(), "{plain:?}");
+        let plain = fit_inverse_depth(
+            &d,
+            &cam,
+            foe,
+            &xs,
+            2.0,
+            4.0,
+            0.4,
+            0,
+            &mut PlaneScratch::default(),
+        )
+        .unwrap();
+        assert!(
+            (plain[0] - truth[0]).abs() > (c[0] - truth[0]).abs(),
+            "{plain:?}"
+        );
         // No texture: no plane.
         let flat = Derivatives {
             ix: vec![0.0; d.len()],
@@ -527,7 +610,18 @@ mod tests {
             it: vec![0.0; d.len()],
             ..d.clone()
         };
-        assert!(fit_inverse_depth(&flat, &cam, foe, &xs, 2.0, 4.0, 0.4, 3, &mut PlaneScratch::default()).is_none());
+        assert!(fit_inverse_depth(
+            &flat,
+            &cam,
+            foe,
+            &xs,
+            2.0,
+            4.0,
+            0.4,
+            3,
+            &mut PlaneScratch::default()
+        )
+        .is_none());
     }
 
     fn column_positions_for(d: &Derivatives, cam: &Intrinsics, xs: &mut Vec<f32>) {

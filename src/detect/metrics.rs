@@ -82,7 +82,10 @@ impl DetectionReport {
 
 /// The motion-type label of every region, in order.
 pub fn region_labels(regions: &[Region]) -> Vec<String> {
-    regions.iter().map(|r| r.motion.label().to_string()).collect()
+    regions
+        .iter()
+        .map(|r| r.motion.label().to_string())
+        .collect()
 }
 
 #[cfg(test)]
@@ -102,7 +105,10 @@ mod tests {
         assert_eq!(none.iou, None);
         assert_eq!(none.false_positive_fraction, 3.0 / 8.0);
         let empty = metrics(&[], &[]);
-        assert_eq!((empty.iou, empty.false_positive_fraction, empty.precision), (None, 0.0, None));
+        assert_eq!(
+            (empty.iou, empty.false_positive_fraction, empty.precision),
+            (None, 0.0, None)
+        );
         let r = DetectionReport::new(&none, &[]);
         let j = serde_json::to_value(&r).unwrap();
         assert!(j["iou"].is_null());

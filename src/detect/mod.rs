@@ -6,11 +6,13 @@
 //! an object that moves by itself breaks that pattern. Per frame pair:
 //!
 //! 1. derivatives `Ix, Iy, It` ([`crate::motion`], or supplied by the caller);
-//! 2. the whole-image affine fit (§5.3) gives `1/τc = (a2 + a6)/2` (Eq. 17),
-//!    hence a translation speed estimate and a bound on the normal flow of
-//!    static points ([`data::RadialModel`]);
+//! 2. the whole-image affine fit (§5.3) gives `1/τc = (a2 + a6)/2` (Eq. 17);
+//!    the static scene's magnitude bound is per pixel, from the inverse-depth
+//!    plane `WΔt/Z = c0 + c1 x + c2 y` fitted robustly on the pair (exact for
+//!    the floor under translation towards the FOE), or global from `1/τc`
+//!    when that fit fails ([`data::RadialModel`], [`data::fit_inverse_depth`]);
 //! 3. per-sample data energies from the sign and magnitude of the normal
-//!    flow against that model ([`data`]);
+//!    flow against that model, summed over a small window ([`data`]);
 //! 4. a two-label Potts MRF solved by ICM ([`mrf`]);
 //! 5. 8-connected regions with a minimum size ([`regions`]), each refined by
 //!    competing motion models (its own affine flow against the static one,
@@ -126,19 +128,18 @@ pub struct Detector {
     labels: Vec<u8>,
 }
 
-thread_local! { pub(crate) static PROF: std::cell::RefCell<Prof> = std::cell::RefCell::new(Prof::default()); }
-#[derive(Default)]
-pub(crate) struct Prof { pub last: Option<(usize, std::time::Instant)>, pub acc: [f64; 16] }
-impl Prof { fn mark(&mut self, i: usize) { let now = std::time::Instant::now(); if let Some((j, t)) = self.last { if i > j { self.acc[j] += (now - t).as_secs_f64(); } } self.last = Some((i, now)); } }
 fn bad(reason: impl Into<String>) -> Degeneracy {
-    Degeneracy::BadInput { reason: reason.into() }
+    Degeneracy::BadInput {
+        reason: reason.into(),
+    }
 }
 
 impl Detector {
     /// A detector for frames of the size of `cam`; fails on an invalid
     /// configuration or intrinsics (field `intrinsics`).
     pub fn new(cam: Intrinsics, cfg: DetectionConfig) -> Result<Self, FieldError> {
-        cam.validate().map_err(|e| FieldError::new("intrinsics", e.to_string()))?;
+        cam.validate()
+            .map_err(|e| FieldError::new("intrinsics", e.to_string()))?;
         cfg.validate()?;
         Ok(Self {
             cam,
@@ -182,7 +183,13 @@ impl Detector {
     /// the image centre `(0, 0)` once aligned): smooths with the report's
     /// kernel, computes the derivatives with the configured cell and calls
     /// [`Detector::detect_with_derivatives`].
-    pub fn detect(&mut self, f0: &GrayImage, f1: &GrayImage, frame_interval: f64, foe: FocalPoint) -> Result<DetectionSummary, Degeneracy> {
+    pub fn detect(
+        &mut self,
+        f0: &GrayImage,
+        f1: &GrayImage,
+        frame_interval: f64,
+        foe: FocalPoint,
+    ) -> Result<DetectionSummary, Degeneracy> {
         self.reset_outputs();
         let k = self.cam;
         if f0.width != f1.width || f0.height != f1.height {
@@ -229,7 +236,9 @@ impl Detector {
         self.reset_outputs();
         let k = self.cam;
         if !(frame_interval.is_finite() && frame_interval > 0.0) {
-            return Err(bad(format!("frame interval must be finite and > 0 (got {frame_interval})")));
+            return Err(bad(format!(
+                "frame interval must be finite and > 0 (got {frame_interval})"
+            )));
         }
         if !foe.is_finite() {
             return Err(bad("the FOE is not finite"));
@@ -247,10 +256,16 @@ impl Detector {
         let cfg = &self.cfg;
         // Whole-image affine fit: 1/τc per frame (Eq. 17).
         column_positions(d, &k, &mut self.xs);
-        PROF.with(|p| p.borrow_mut().mark(0));
-        let global = accumulate(d, &k, cfg.gradient_threshold, Roi::full(d), &self.xs, &UnitWeights);
-        let inv_tau_frame = motion_type::fit_divergence(&global, &k, GLOBAL_MAX_CONDITION).map(|f| f.1);
-        PROF.with(|p| p.borrow_mut().mark(1));
+        let global = accumulate(
+            d,
+            &k,
+            cfg.gradient_threshold,
+            Roi::full(d),
+            &self.xs,
+            &UnitWeights,
+        );
+        let inv_tau_frame =
+            motion_type::fit_divergence(&global, &k, GLOBAL_MAX_CONDITION).map(|f| f.1);
         let plane = if cfg.magnitude_test && cfg.depth_plane {
             data::fit_inverse_depth(
                 d,
@@ -282,41 +297,81 @@ impl Detector {
         } else {
             MagnitudeBound::Unavailable
         };
-        PROF.with(|p| p.borrow_mut().mark(2));
         let counts = data::data_energies(d, &k, &model, cfg, &self.xs, &mut self.du);
         if counts.decided < cfg.min_region_pixels.max(6) {
             return Err(Degeneracy::NoTexture {
                 pixels_used: counts.decided,
             });
         }
-        PROF.with(|p| p.borrow_mut().mark(3));
-        data::aggregate(&self.du, d.width, d.height, cfg.support_radius, &mut self.tmp, &mut self.agg);
-        PROF.with(|p| p.borrow_mut().mark(4));
-        let sweeps = self.icm.solve(&self.agg, d.width, d.height, cfg.mrf_beta, cfg.icm_sweeps);
-        PROF.with(|p| p.borrow_mut().mark(5));
+        data::aggregate(
+            &self.du,
+            d.width,
+            d.height,
+            cfg.support_radius,
+            &mut self.tmp,
+            &mut self.agg,
+        );
+        let sweeps = self
+            .icm
+            .solve(&self.agg, d.width, d.height, cfg.mrf_beta, cfg.icm_sweeps);
         self.comps.label(&mut self.icm, cfg.min_region_pixels);
         // Competing-model refinement of every region (second pass).
-        PROF.with(|p| p.borrow_mut().mark(6));
         for _ in 0..cfg.refine_passes {
             if self.comps.list.is_empty() {
                 break;
             }
-            region_moments(&self.comps, &mut self.moments, &self.xs, cfg.gradient_threshold, d, &k);
+            region_moments(
+                &self.comps,
+                &mut self.moments,
+                &self.xs,
+                cfg.gradient_threshold,
+                d,
+                &k,
+            );
             for r in 0..self.comps.list.len() {
-                let Some((params, _, _)) = motion_type::fit_divergence(&self.moments[r], &k, motion_type::REGION_MAX_CONDITION) else {
+                let Some((params, _, _)) = motion_type::fit_divergence(
+                    &self.moments[r],
+                    &k,
+                    motion_type::REGION_MAX_CONDITION,
+                ) else {
                     continue;
                 };
-                let rect = refine::band(self.comps.list[r].bbox, cfg.refine_margin, d.width, d.height);
-                refine::competing_energies(d, &k, &model, cfg, &self.xs, &params.0, rect, &mut self.tmp);
-                refine::box_sum(&self.tmp, rect[2] - rect[0], cfg.refine_support_radius, &mut self.agg);
-                self.icm.refine(&self.agg, rect, cfg.mrf_beta, cfg.icm_sweeps);
+                let rect = refine::band(
+                    self.comps.list[r].bbox,
+                    cfg.refine_margin,
+                    d.width,
+                    d.height,
+                );
+                refine::competing_energies(
+                    d,
+                    &k,
+                    &model,
+                    cfg,
+                    &self.xs,
+                    &params.0,
+                    rect,
+                    &mut self.tmp,
+                );
+                refine::box_sum(
+                    &self.tmp,
+                    rect[2] - rect[0],
+                    cfg.refine_support_radius,
+                    &mut self.agg,
+                );
+                self.icm
+                    .refine(&self.agg, rect, cfg.mrf_beta, cfg.icm_sweeps);
             }
             self.comps.label(&mut self.icm, cfg.min_region_pixels);
         }
-        PROF.with(|p| p.borrow_mut().mark(7));
-        region_moments(&self.comps, &mut self.moments, &self.xs, cfg.gradient_threshold, d, &k);
+        region_moments(
+            &self.comps,
+            &mut self.moments,
+            &self.xs,
+            cfg.gradient_threshold,
+            d,
+            &k,
+        );
         let off = d.offset();
-        PROF.with(|p| p.borrow_mut().mark(8));
         let mut all_regions = Moments::default();
         for m in &self.moments {
             all_regions = add(&all_regions, m);
@@ -353,22 +408,43 @@ impl Detector {
                 t,
             ));
         }
-        PROF.with(|p| p.borrow_mut().mark(9));
         // Pixel labels: pixel u (centre u + 0.5) takes the nearest sample,
         // i = ⌊u + 1 − n/2⌋ clamped to the grid.
-        let sample_of = |p: usize, len: usize| ((2 * p + 2) as isize - n as isize).div_euclid(2).clamp(0, len as isize - 1) as usize;
+        let sample_of = |p: usize, len: usize| {
+            ((2 * p + 2) as isize - n as isize)
+                .div_euclid(2)
+                .clamp(0, len as isize - 1) as usize
+        };
+        // Only pixels near the regions' bounding boxes can be flagged (the
+        // labels were reset to 0); the range is a superset, the lookup exact.
         let mut flagged = 0;
-        for v in 0..k.height {
-            let j = sample_of(v, d.height);
-            for u in 0..k.width {
-                let l = (self.comps.index[j * d.width + sample_of(u, d.width)] != 0) as u8;
-                self.labels[v * k.width + u] = l;
-                flagged += l as usize;
+        if let Some(b) = self.comps.list.iter().map(|c| c.bbox).reduce(|a, b| {
+            [
+                a[0].min(b[0]),
+                a[1].min(b[1]),
+                a[2].max(b[2]),
+                a[3].max(b[3]),
+            ]
+        }) {
+            let lo = |i: usize| (i + n / 2).saturating_sub(1);
+            let (u0, u1) = (
+                if b[0] == 0 { 0 } else { lo(b[0]) },
+                (b[2] + n + 1).min(k.width),
+            );
+            let (v0, v1) = (
+                if b[1] == 0 { 0 } else { lo(b[1]) },
+                (b[3] + n + 1).min(k.height),
+            );
+            for v in v0..v1 {
+                let j = sample_of(v, d.height);
+                for u in u0..u1 {
+                    let l = (self.comps.index[j * d.width + sample_of(u, d.width)] != 0) as u8;
+                    self.labels[v * k.width + u] = l;
+                    flagged += l as usize;
+                }
             }
         }
-        PROF.with(|p| p.borrow_mut().mark(10));
         let (fx0, fx1, fy0, fy1) = k.focal_bounds();
-        PROF.with(|p| p.borrow_mut().mark(11));
         Ok(DetectionSummary {
             inv_tau: inv_tau_frame.map(|t| t / frame_interval),
             magnitude,

@@ -111,7 +111,11 @@ pub fn subtract(a: &Moments, b: &Moments) -> Moments {
 }
 
 /// Divergence `(a2 + a6)/2` of a fit of `m`, per frame, with its parameters.
-pub fn fit_divergence(m: &Moments, cam: &Intrinsics, max_condition: f64) -> Option<(AffineParams, f64, usize)> {
+pub fn fit_divergence(
+    m: &Moments,
+    cam: &Intrinsics,
+    max_condition: f64,
+) -> Option<(AffineParams, f64, usize)> {
     let fit = m
         .solve(
             cam,
@@ -181,7 +185,10 @@ pub fn characterise(
     let c = cam.to_focal(centroid);
     let (u, v) = params.flow_at(c);
     let kb = bg.unwrap_or(0.0);
-    r.residual_flow_px = [(u - kb * (c.x - foe.x)) * cam.fx, (v - kb * (c.y - foe.y)) * cam.fy];
+    r.residual_flow_px = [
+        (u - kb * (c.x - foe.x)) * cam.fx,
+        (v - kb * (c.y - foe.y)) * cam.fy,
+    ];
     if let Some(b) = bg {
         r.motion = verdict(div / dt, b / dt, t);
     }
@@ -200,7 +207,11 @@ mod tests {
         };
         assert_eq!(verdict(0.11, 0.1, t), MotionType::Lateral);
         assert_eq!(verdict(0.2, 0.1, t), MotionType::Approaching);
-        assert_eq!(verdict(0.07, 0.1, t), MotionType::Lateral, "within the 0.05 absolute floor");
+        assert_eq!(
+            verdict(0.07, 0.1, t),
+            MotionType::Lateral,
+            "within the 0.05 absolute floor"
+        );
         assert_eq!(verdict(-0.2, 0.1, t), MotionType::Receding);
         assert_eq!(MotionType::Approaching.label(), "approaching");
     }
@@ -232,7 +243,12 @@ mod tests {
             }
         }
         assert_eq!(mine.count, all.count);
-        for (a, b) in mine.spatial.iter().flatten().zip(all.spatial.iter().flatten()) {
+        for (a, b) in mine
+            .spatial
+            .iter()
+            .flatten()
+            .zip(all.spatial.iter().flatten())
+        {
             assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{a} vs {b}");
         }
         let zero = subtract(&all, &mine);

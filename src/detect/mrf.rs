@@ -49,7 +49,8 @@ impl Icm {
         self.active.clear();
         let bound = 8.0 * b;
         for (k, &v) in du[..w * h].iter().enumerate() {
-            if !(v.abs() > bound) {
+            let fixed = v.abs() > bound;
+            if !fixed {
                 self.active.push(k as u32);
             }
         }

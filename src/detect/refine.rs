@@ -68,7 +68,10 @@ pub fn competing_energies(
     let (fx, fy) = (cam.fx as f32, cam.fy as f32);
     let (k_lo, k_hi) = (model.k_lo as f32, model.k_hi.min(1e30) as f32);
     let plane = model.plane.map(|c| c.map(|v| v as f32));
-    let (flo, fhi) = (model.plane_factors.0 as f32, model.plane_factors.1.min(1e30) as f32);
+    let (flo, fhi) = (
+        model.plane_factors.0 as f32,
+        model.plane_factors.1.min(1e30) as f32,
+    );
     let (ex, ey) = (model.foe.x as f32, model.foe.y as f32);
     let a = flow.map(|v| v as f32);
     let off = d.offset();
@@ -86,7 +89,8 @@ pub fn competing_energies(
         let (rx, ry, rt) = (&d.ix[row.clone()], &d.iy[row.clone()], &d.it[row]);
         for ((((o, &x), &ix), &iy), &it) in o.iter_mut().zip(&xs[i0..i1]).zip(rx).zip(ry).zip(rt) {
             let gp2 = ix * ix + iy * iy;
-            if !(gp2 > thr2) || !gp2.is_finite() || !it.is_finite() {
+            let ok = gp2 > thr2 && gp2.is_finite() && it.is_finite();
+            if !ok {
                 continue;
             }
             let (gx, gy) = (fx * ix, fy * iy);
@@ -97,7 +101,11 @@ pub fn competing_energies(
             } else {
                 (k_lo, k_hi)
             };
-            let (lo, hi) = if s > 0.0 { (kl * s, kh * s) } else { (kh * s, kl * s) };
+            let (lo, hi) = if s > 0.0 {
+                (kl * s, kh * s)
+            } else {
+                (kh * s, kl * s)
+            };
             let m = -it;
             let es = (lo - m).max(m - hi).max(0.0);
             let em = m - (gx * (u0 + a[1] * x) + gy * (v0 + a[4] * x));
@@ -137,8 +145,8 @@ mod tests {
 
     #[test]
     fn the_better_model_wins_and_the_aperture_case_abstains() {
-        let cam = Intrinsics::new(10, 10, 100.0, 100.0, 3.0, 3.0).unwrap();
-        // Two samples at focal (0, 0) (FOE): static flow 0; the region
+        let cam = Intrinsics::new(10, 10, 100.0, 100.0, 1.5, 1.0).unwrap();
+        // Two samples at focal (∓0.005, 0), next to the FOE: static flow ≤ 0.005 px; the region
         // translates 0.5 px/frame along +x (0.005 focal).
         let d = Derivatives {
             width: 2,
@@ -156,7 +164,16 @@ mod tests {
         };
         let m = RadialModel::plane(FocalPoint { x: 0.0, y: 0.0 }, [0.01, 0.0, 0.0], &cam, &cfg);
         let mut out = Vec::new();
-        competing_energies(&d, &cam, &m, &cfg, &xs, &[0.005, 0.0, 0.0, 0.0, 0.0, 0.0], [0, 0, 2, 1], &mut out);
+        competing_energies(
+            &d,
+            &cam,
+            &m,
+            &cfg,
+            &xs,
+            &[0.005, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0, 0, 2, 1],
+            &mut out,
+        );
         // Sample 0: 0.5 px of normal flow, the region explains it (ΔU = 0 − 4).
         assert!(out[0] < -3.0, "{out:?}");
         // Sample 1: gradient ⟂ motion, both models predict 0: no evidence.

@@ -61,8 +61,22 @@ impl Components {
                 c.samples += 1;
                 c.sum_i += i as f64;
                 c.sum_j += j as f64;
-                c.bbox = [c.bbox[0].min(i), c.bbox[1].min(j), c.bbox[2].max(i), c.bbox[3].max(j)];
-                for (di, dj) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                c.bbox = [
+                    c.bbox[0].min(i),
+                    c.bbox[1].min(j),
+                    c.bbox[2].max(i),
+                    c.bbox[3].max(j),
+                ];
+                for (di, dj) in [
+                    (-1, -1),
+                    (0, -1),
+                    (1, -1),
+                    (-1, 0),
+                    (1, 0),
+                    (-1, 1),
+                    (0, 1),
+                    (1, 1),
+                ] {
                     let (ni, nj) = (i as isize + di, j as isize + dj);
                     if ni < 0 || nj < 0 || ni >= w as isize || nj >= h as isize {
                         continue;

@@ -67,7 +67,11 @@ pub fn default_scene_renderer() -> Result<(Scene, Renderer), String> {
 }
 
 /// Renders the pair of `spec` (see the module documentation).
-pub fn render_pair(r: &mut Renderer, scene: &Scene, spec: &PairSpec) -> Result<TestPair, RenderError> {
+pub fn render_pair(
+    r: &mut Renderer,
+    scene: &Scene,
+    spec: &PairSpec,
+) -> Result<TestPair, RenderError> {
     let cam0 = default_camera_pose();
     let t = spec.tilt_deg.to_radians();
     let dir = cam0.rotation * DVec3::new(t.sin(), 0.0, t.cos());
@@ -112,14 +116,31 @@ pub struct SweepRow {
 
 /// Detects on the pair of `spec` with its translation tilted by each of
 /// `tilts_deg`, the detector assuming the FOE at the image centre.
-pub fn misalignment_sweep(tilts_deg: &[f64], spec: &PairSpec, cfg: &DetectionConfig) -> Result<Vec<SweepRow>, String> {
+pub fn misalignment_sweep(
+    tilts_deg: &[f64],
+    spec: &PairSpec,
+    cfg: &DetectionConfig,
+) -> Result<Vec<SweepRow>, String> {
     let (scene, mut r) = default_scene_renderer()?;
     let k = *r.intrinsics();
     let mut det = Detector::new(k, cfg.clone()).map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
     for &tilt in tilts_deg {
-        let p = render_pair(&mut r, &scene, &PairSpec { tilt_deg: tilt, ..*spec }).map_err(|e| e.to_string())?;
-        let row = match det.detect(&p.f0, &p.f1, spec.frame_interval, FocalPoint { x: 0.0, y: 0.0 }) {
+        let p = render_pair(
+            &mut r,
+            &scene,
+            &PairSpec {
+                tilt_deg: tilt,
+                ..*spec
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        let row = match det.detect(
+            &p.f0,
+            &p.f1,
+            spec.frame_interval,
+            FocalPoint { x: 0.0, y: 0.0 },
+        ) {
             Ok(_) => {
                 let m = metrics(det.labels(), &p.gt_mask);
                 SweepRow {
@@ -150,9 +171,12 @@ pub fn misalignment_sweep(tilts_deg: &[f64], spec: &PairSpec, cfg: &DetectionCon
 pub fn sweep_table(rows: &[SweepRow]) -> String {
     let mut s = String::from("| tilt (°) | FOE offset (px) | IoU | false-positive fraction | labels |\n|---:|---:|---:|---:|---|\n");
     for r in rows {
-        let iou = r.iou.map(|v| format!("{v:.3}")).unwrap_or_else(|| "–".into());
+        let iou = r
+            .iou
+            .map(|v| format!("{v:.3}"))
+            .unwrap_or_else(|| "–".into());
         s.push_str(&format!(
-            "| {:.0} | {:.1} | {} | {:.4} | {} |\n",
+            "| {:.1} | {:.1} | {} | {:.4} | {} |\n",
             r.tilt_deg,
             r.foe_offset_px,
             iou,

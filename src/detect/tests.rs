@@ -21,7 +21,9 @@ fn run_with(
 ) -> (DetectionMetrics, Vec<Region>, DetectionSummary) {
     let p = render_pair(r, scene, spec).unwrap();
     let mut det = Detector::new(*r.intrinsics(), cfg.clone()).unwrap();
-    let s = det.detect(&p.f0, &p.f1, spec.frame_interval, CENTRE).unwrap();
+    let s = det
+        .detect(&p.f0, &p.f1, spec.frame_interval, CENTRE)
+        .unwrap();
     let m = metrics(det.labels(), &p.gt_mask);
     println!("{s:?}\n{m:?}\n{:#?}", det.regions());
     (m, det.regions().to_vec(), s)
@@ -32,15 +34,17 @@ fn lateral_box_is_segmented_and_labelled_lateral() {
     let (m, regions, s) = run(&PairSpec::default());
     assert!(matches!(s.magnitude, MagnitudeBound::Applied { .. }));
     let iou = m.iou.unwrap();
-    // Issue target 0.6; reached 0.572 (recall 0.78, precision 0.68): pinned
-    // at 0.55 until the data term is improved.
-    assert!(iou >= 0.55, "IoU {iou:.3}");
-    assert!(m.false_positive_fraction < 0.02, "fp {:.4}", m.false_positive_fraction);
+    // Issue target 0.6 (measured 0.78–0.80 on seeds 1–3).
+    assert!(iou >= 0.6, "IoU {iou:.3}");
+    assert!(
+        m.false_positive_fraction < 0.01,
+        "fp {:.4}",
+        m.false_positive_fraction
+    );
     assert_eq!(region_labels(&regions), vec!["lateral"]);
 }
 
 #[test]
-#[ignore = "not met yet: IoU 0.13, labelled approaching (magnitude bound too loose)"]
 fn box_pulled_the_other_way_is_found_by_the_magnitude_bound() {
     // Moving right, i.e. with the radial flow of its side of the image: the
     // sign test alone sees nothing, the magnitude bound does.
@@ -50,12 +54,11 @@ fn box_pulled_the_other_way_is_found_by_the_magnitude_bound() {
     };
     let (m, regions, _) = run(&spec);
     let iou = m.iou.unwrap();
-    assert!(iou >= 0.5, "IoU {iou:.3}");
+    assert!(iou >= 0.6, "IoU {iou:.3}");
     assert_eq!(region_labels(&regions), vec!["lateral"]);
 }
 
 #[test]
-#[ignore = "not met yet: IoU 0.18 (label approaching is right, a second region too)"]
 fn box_moving_towards_the_camera_is_approaching() {
     let (scene, mut r) = default_scene_renderer().unwrap();
     let cam0 = crate::scene::default_camera_pose();
@@ -67,7 +70,8 @@ fn box_moving_towards_the_camera_is_approaching() {
         ..Default::default()
     };
     let (m, regions, _) = run_with(&scene, &mut r, &spec, &DetectionConfig::default());
-    assert!(m.iou.unwrap() > 0.3, "IoU {:?}", m.iou);
+    assert!(m.iou.unwrap() >= 0.4, "IoU {:?}", m.iou);
+    // One region: no spurious one.
     assert_eq!(region_labels(&regions), vec!["approaching"]);
 }
 
@@ -78,15 +82,24 @@ fn static_scene_flags_at_most_one_percent() {
         ..Default::default()
     };
     let (m, regions, _) = run(&spec);
-    assert!(m.flagged_fraction <= 0.01, "flagged {:.4}", m.flagged_fraction);
+    assert!(
+        m.flagged_fraction <= 0.01,
+        "flagged {:.4}",
+        m.flagged_fraction
+    );
     assert!(regions.is_empty(), "{regions:?}");
 }
 
 #[test]
 fn misalignment_degrades_detection() {
-    let rows = misalignment_sweep(&[0.0, 5.0, 10.0, 15.0], &PairSpec::default(), &DetectionConfig::default()).unwrap();
+    let rows = misalignment_sweep(
+        &[0.0, 5.0, 10.0, 15.0],
+        &PairSpec::default(),
+        &DetectionConfig::default(),
+    )
+    .unwrap();
     println!("{}", sweep_table(&rows));
-    assert!(rows[0].iou.unwrap() >= 0.55);
+    assert!(rows[0].iou.unwrap() >= 0.6);
     // At 15° the FOE is 77 px off centre: many static pixels violate the
     // assumed radial pattern.
     assert!(
@@ -98,8 +111,9 @@ fn misalignment_degrades_detection() {
 #[test]
 #[ignore]
 fn print_misalignment_table() {
-    let tilts: Vec<f64> = (0..=15).map(|d| d as f64).collect();
-    let rows = misalignment_sweep(&tilts, &PairSpec::default(), &DetectionConfig::default()).unwrap();
+    let tilts: Vec<f64> = (0..=6).map(|d| d as f64 * 2.5).collect();
+    let rows =
+        misalignment_sweep(&tilts, &PairSpec::default(), &DetectionConfig::default()).unwrap();
     println!("{}", sweep_table(&rows));
 }
 
@@ -108,17 +122,40 @@ fn bad_inputs_are_typed() {
     let k = crate::scene::default_intrinsics();
     let mut det = Detector::new(k, DetectionConfig::default()).unwrap();
     let flat = GrayImage::from_vec(k.width, k.height, vec![128.0; k.width * k.height]).unwrap();
-    assert!(matches!(det.detect(&flat, &flat, 0.1, CENTRE), Err(Degeneracy::NoTexture { .. })));
+    assert!(matches!(
+        det.detect(&flat, &flat, 0.1, CENTRE),
+        Err(Degeneracy::NoTexture { .. })
+    ));
     assert!(det.regions().is_empty() && det.labels().iter().all(|&l| l == 0));
     let small = GrayImage::new(10, 10);
-    assert!(matches!(det.detect(&small, &flat, 0.1, CENTRE), Err(Degeneracy::BadInput { .. })));
-    assert!(matches!(det.detect(&small, &small, 0.1, CENTRE), Err(Degeneracy::BadInput { .. })));
+    assert!(matches!(
+        det.detect(&small, &flat, 0.1, CENTRE),
+        Err(Degeneracy::BadInput { .. })
+    ));
+    assert!(matches!(
+        det.detect(&small, &small, 0.1, CENTRE),
+        Err(Degeneracy::BadInput { .. })
+    ));
     let mut nan = flat.clone();
     nan.data[5] = f32::NAN;
-    assert!(matches!(det.detect(&nan, &flat, 0.1, CENTRE), Err(Degeneracy::BadInput { .. })));
-    assert!(matches!(det.detect(&flat, &flat, 0.0, CENTRE), Err(Degeneracy::BadInput { .. })));
     assert!(matches!(
-        det.detect(&flat, &flat, 0.1, FocalPoint { x: f64::NAN, y: 0.0 }),
+        det.detect(&nan, &flat, 0.1, CENTRE),
+        Err(Degeneracy::BadInput { .. })
+    ));
+    assert!(matches!(
+        det.detect(&flat, &flat, 0.0, CENTRE),
+        Err(Degeneracy::BadInput { .. })
+    ));
+    assert!(matches!(
+        det.detect(
+            &flat,
+            &flat,
+            0.1,
+            FocalPoint {
+                x: f64::NAN,
+                y: 0.0
+            }
+        ),
         Err(Degeneracy::BadInput { .. })
     ));
     assert!(Detector::new(
@@ -132,7 +169,9 @@ fn bad_inputs_are_typed() {
     // An FOE outside the image: works, flagged.
     let (scene, mut r) = default_scene_renderer().unwrap();
     let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
-    let s = det.detect(&p.f0, &p.f1, 0.1, FocalPoint { x: 2.0, y: 0.0 }).unwrap();
+    let s = det
+        .detect(&p.f0, &p.f1, 0.1, FocalPoint { x: 2.0, y: 0.0 })
+        .unwrap();
     assert!(s.foe_outside_image);
     for reg in det.regions() {
         assert!(reg.divergence.is_none_or(|v| v.is_finite()));
@@ -161,10 +200,13 @@ fn precomputed_derivatives_give_the_same_result() {
     let mut det = Detector::new(k, DetectionConfig::default()).unwrap();
     det.detect(&p.f0, &p.f1, 0.1, CENTRE).unwrap();
     let labels = det.labels().to_vec();
-    let mut est = crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
-    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO).unwrap();
+    let mut est =
+        crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
+    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO)
+        .unwrap();
     let mut det2 = Detector::new(k, DetectionConfig::default()).unwrap();
-    det2.detect_with_derivatives(est.derivatives(), 0.1, CENTRE).unwrap();
+    det2.detect_with_derivatives(est.derivatives(), 0.1, CENTRE)
+        .unwrap();
     assert_eq!(det2.labels(), &labels[..]);
 }
 
@@ -176,10 +218,11 @@ fn timing_from_derivatives() {
     let (scene, mut r) = default_scene_renderer().unwrap();
     let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
     let k = *r.intrinsics();
-    let mut est = crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
-    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO).unwrap();
-    let cfg: DetectionConfig = toml::from_str(&std::env::var("DETECT_CFG").unwrap_or_default()).unwrap();
-    let mut det = Detector::new(k, cfg).unwrap();
+    let mut est =
+        crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
+    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO)
+        .unwrap();
+    let mut det = Detector::new(k, DetectionConfig::default()).unwrap();
     let d = est.derivatives().clone();
     det.detect_with_derivatives(&d, 0.1, CENTRE).unwrap();
     let n = 2000;
@@ -191,7 +234,6 @@ fn timing_from_derivatives() {
         }
         best = best.min(t.elapsed().as_secs_f64() / (n / 5) as f64 * 1e3);
     }
-    PROF.with(|p| println!("{:?}", p.borrow().acc.map(|v| (v / n as f64 * 1e6).round())));
     let t = std::time::Instant::now();
     for _ in 0..200 {
         det.detect(&p.f0, &p.f1, 0.1, CENTRE).unwrap();
@@ -206,7 +248,10 @@ fn timing_from_derivatives() {
 /// The four test cases of issue 6 on one scene.
 fn case_specs(scene: &Scene) -> Vec<(&'static str, PairSpec)> {
     let cam0 = crate::scene::default_camera_pose();
-    let b = scene.moving_box.map(|b| b.start_pose.translation).unwrap_or(DVec3::ZERO);
+    let b = scene
+        .moving_box
+        .map(|b| b.start_pose.translation)
+        .unwrap_or(DVec3::ZERO);
     vec![
         ("lateral", PairSpec::default()),
         (
@@ -233,59 +278,55 @@ fn case_specs(scene: &Scene) -> Vec<(&'static str, PairSpec)> {
     ]
 }
 
+/// Issue 6 targets on scene seeds 1–3 (clutter layout and textures differ):
+/// the box pulled either way IoU ≥ 0.6 and "lateral", the approaching box
+/// IoU ≥ 0.4 and one "approaching" region, the static scene ≤ 1% flagged.
 #[test]
-#[ignore = "diagnostic: prints every case on three scene seeds"]
-fn print_cases_over_seeds() {
+fn targets_hold_on_three_seeds() {
     for seed in [1u64, 2, 3] {
         let scene = Scene::from_config(&crate::scene::SceneConfig {
             seed,
             ..Default::default()
         })
         .unwrap();
-        let mut r = crate::render::Renderer::new(crate::scene::default_intrinsics(), &scene).unwrap();
+        let mut r =
+            crate::render::Renderer::new(crate::scene::default_intrinsics(), &scene).unwrap();
+        let mut det = Detector::new(*r.intrinsics(), DetectionConfig::default()).unwrap();
         for (name, spec) in case_specs(&scene) {
             let p = render_pair(&mut r, &scene, &spec).unwrap();
-            let cfg: DetectionConfig = toml::from_str(&std::env::var("DETECT_CFG").unwrap_or_default()).unwrap();
-            let mut det = Detector::new(*r.intrinsics(), cfg).unwrap();
-            let s = det.detect(&p.f0, &p.f1, spec.frame_interval, CENTRE).unwrap();
+            let s = det
+                .detect(&p.f0, &p.f1, spec.frame_interval, CENTRE)
+                .unwrap();
             let m = metrics(det.labels(), &p.gt_mask);
-            println!("{:?} {:?}", s.inverse_depth_plane, s.magnitude);
-            if std::env::var("DETECT_ASCII").is_ok_and(|v| v == name) {
-                let w = r.intrinsics().width;
-                let (mut u0, mut v0, mut u1, mut v1) = (w, usize::MAX, 0, 0);
-                for (k, &g) in p.gt_mask.iter().enumerate() {
-                    if g != 0 {
-                        (u0, v0, u1, v1) = (u0.min(k % w), v0.min(k / w), u1.max(k % w), v1.max(k / w));
-                    }
-                }
-                for v in v0.saturating_sub(8)..(v1 + 8).min(p.gt_mask.len() / w) {
-                    let line: String = (u0.saturating_sub(10)..(u1 + 10).min(w))
-                        .map(|u| match (det.labels()[v * w + u], p.gt_mask[v * w + u] != 0) {
-                            (1, true) => '#',
-                            (1, false) => '+',
-                            (_, true) => '-',
-                            _ => '.',
-                        })
-                        .collect();
-                    println!("{line}");
-                }
-            }
-            let divs: Vec<_> = det
-                .regions()
-                .iter()
-                .map(|r| (r.area_px, r.divergence.map(|v| (v * 1e3).round() / 1e3), r.background_divergence.map(|v| (v * 1e3).round() / 1e3)))
-                .collect();
+            let labels = region_labels(det.regions());
             println!(
-                "seed {seed} {name:16} iou {:.3} fp {:.4} flagged {:.4} rec {:.2} prec {:.2} labels {:?} decided {} viol {} {divs:?}",
+                "seed {seed} {name:16} IoU {:.3} fp {:.4} flagged {:.4} recall {:.2} precision {:.2} labels {labels:?} decided {}",
                 m.iou.unwrap_or(f64::NAN),
                 m.false_positive_fraction,
                 m.flagged_fraction,
                 m.recall.unwrap_or(f64::NAN),
                 m.precision.unwrap_or(f64::NAN),
-                region_labels(det.regions()),
                 s.decided_samples,
-                s.data_violations
             );
+            let iou = m.iou.unwrap_or(0.0);
+            match name {
+                "static" => {
+                    assert!(m.flagged_fraction <= 0.01, "seed {seed} {name}: {m:?}");
+                    assert!(labels.is_empty(), "seed {seed} {name}: {labels:?}");
+                }
+                "approaching" => {
+                    assert!(iou >= 0.4, "seed {seed} {name}: {m:?}");
+                    assert_eq!(labels, vec!["approaching"], "seed {seed} {name}");
+                }
+                _ => {
+                    assert!(iou >= 0.6, "seed {seed} {name}: {m:?}");
+                    assert!(
+                        m.false_positive_fraction <= 0.01,
+                        "seed {seed} {name}: {m:?}"
+                    );
+                    assert_eq!(labels, vec!["lateral"], "seed {seed} {name}");
+                }
+            }
         }
     }
 }
@@ -296,8 +337,10 @@ fn timing_stages() {
     let (scene, mut r) = default_scene_renderer().unwrap();
     let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
     let k = *r.intrinsics();
-    let mut est = crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
-    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO).unwrap();
+    let mut est =
+        crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
+    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO)
+        .unwrap();
     let d = est.derivatives().clone();
     let cfg = DetectionConfig::default();
     let mut xs = Vec::new();
@@ -308,27 +351,39 @@ fn timing_stages() {
         for _ in 0..n {
             f();
         }
-        println!("{name}: {:.4} ms", t.elapsed().as_secs_f64() / n as f64 * 1e3);
+        println!(
+            "{name}: {:.4} ms",
+            t.elapsed().as_secs_f64() / n as f64 * 1e3
+        );
     };
     time("accumulate", &mut || {
         std::hint::black_box(accumulate(&d, &k, 2.0, Roi::full(&d), &xs, &UnitWeights));
     });
     let mut c = None;
     let mut ps = data::PlaneScratch::default();
-    time("plane", &mut || c = data::fit_inverse_depth(&d, &k, CENTRE, &xs, 2.0, 4.0, 0.4, 3, &mut ps));
+    time("plane", &mut || {
+        c = data::fit_inverse_depth(&d, &k, CENTRE, &xs, 2.0, 4.0, 0.4, 2, &mut ps)
+    });
+    for passes in [0, 1, 2] {
+        time(&format!("plane passes {passes}"), &mut || {
+            c = data::fit_inverse_depth(&d, &k, CENTRE, &xs, 2.0, 4.0, 0.4, passes, &mut ps)
+        });
+    }
     let model = RadialModel::plane(CENTRE, c.unwrap(), &k, &cfg);
     let mut du = Vec::new();
     time("energies", &mut || {
         data::data_energies(&d, &k, &model, &cfg, &xs, &mut du);
     });
     let (mut tmp, mut agg) = (Vec::new(), Vec::new());
-    time("aggregate", &mut || data::aggregate(&du, d.width, d.height, 2, &mut tmp, &mut agg));
+    time("aggregate", &mut || {
+        data::aggregate(&du, d.width, d.height, 2, &mut tmp, &mut agg)
+    });
     let mut icm = mrf::Icm::default();
     let mut sweeps = 0;
     time("icm", &mut || {
         sweeps = icm.solve(&agg, d.width, d.height, 0.5, 5);
     });
-    let active = agg.iter().filter(|v| !(v.abs() > 4.0)).count();
+    let active = agg.iter().filter(|v| v.abs() <= 4.0 || v.is_nan()).count();
     println!("icm: {sweeps} sweeps, {active} active of {}", agg.len());
     let mut comps = regions::Components::default();
     time("components", &mut || comps.label(&mut icm, 40));

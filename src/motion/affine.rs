@@ -629,6 +629,56 @@ impl Moments {
     }
 }
 
+/// The body of [`solve_equilibrated`] for a fixed size (6 for the affine
+/// model, 8 for the quadratic one): one source for both solvers without the
+/// trait bounds a `const N` generic would need for `SymmetricEigen`.
+macro_rules! solve_equilibrated_impl {
+    ($n:expr, $rhs:expr, $units:expr, $dim:literal) => {{
+        type M = nalgebra::SMatrix<f64, $dim, $dim>;
+        type V = nalgebra::SVector<f64, $dim>;
+        let (n, rhs, units): (&M, &V, [f64; $dim]) = ($n, $rhs, $units);
+        if !n.iter().chain(rhs.iter()).all(|v| v.is_finite()) {
+            return Err(Degeneracy::NonFinite {
+                what: "normal equations",
+            });
+        }
+        let mut dscale = V::zeros();
+        for k in 0..$dim {
+            let v = n[(k, k)];
+            if v.is_nan() || v <= 0.0 {
+                return Err(Degeneracy::IllConditioned {
+                    condition: f64::INFINITY,
+                });
+            }
+            dscale[k] = 1.0 / v.sqrt();
+        }
+        let s = M::from_fn(|a, b| n[(a, b)] * units[a] * units[b]);
+        let eig = nalgebra::SymmetricEigen::new(s);
+        let lmax = eig.eigenvalues.max();
+        let lmin = eig.eigenvalues.min();
+        let condition = if lmin > 0.0 && lmax.is_finite() {
+            lmax / lmin
+        } else {
+            f64::INFINITY
+        };
+        if !condition.is_finite() {
+            return Err(Degeneracy::IllConditioned { condition });
+        }
+        let c = M::from_fn(|a, b| n[(a, b)] * dscale[a] * dscale[b]);
+        let z = match c.cholesky() {
+            Some(ch) => ch.solve(&rhs.component_mul(&dscale)),
+            None => {
+                return Err(Degeneracy::IllConditioned {
+                    condition: f64::INFINITY,
+                })
+            }
+        };
+        let a = z.component_mul(&dscale);
+        Ok((std::array::from_fn(|i| a[i]), condition))
+    }};
+}
+pub(crate) use solve_equilibrated_impl;
+
 /// Solves `N a = rhs` for symmetric positive semi-definite `N` after Jacobi
 /// equilibration. The returned condition number is the 2-norm condition of
 /// `S N S` with `S = diag(units)`: with `units = (1, 1/r_x, 1/r_y, 1, 1/r_x,
@@ -641,44 +691,7 @@ pub fn solve_equilibrated(
     rhs: &Vector6<f64>,
     units: [f64; 6],
 ) -> Result<([f64; 6], f64), Degeneracy> {
-    if !n.iter().chain(rhs.iter()).all(|v| v.is_finite()) {
-        return Err(Degeneracy::NonFinite {
-            what: "normal equations",
-        });
-    }
-    let mut dscale = Vector6::zeros();
-    for k in 0..6 {
-        let v = n[(k, k)];
-        if v.is_nan() || v <= 0.0 {
-            return Err(Degeneracy::IllConditioned {
-                condition: f64::INFINITY,
-            });
-        }
-        dscale[k] = 1.0 / v.sqrt();
-    }
-    let s = Matrix6::from_fn(|a, b| n[(a, b)] * units[a] * units[b]);
-    let eig = nalgebra::SymmetricEigen::new(s);
-    let lmax = eig.eigenvalues.max();
-    let lmin = eig.eigenvalues.min();
-    let condition = if lmin > 0.0 && lmax.is_finite() {
-        lmax / lmin
-    } else {
-        f64::INFINITY
-    };
-    if !condition.is_finite() {
-        return Err(Degeneracy::IllConditioned { condition });
-    }
-    let c = Matrix6::from_fn(|a, b| n[(a, b)] * dscale[a] * dscale[b]);
-    let z = match c.cholesky() {
-        Some(ch) => ch.solve(&rhs.component_mul(&dscale)),
-        None => {
-            return Err(Degeneracy::IllConditioned {
-                condition: f64::INFINITY,
-            })
-        }
-    };
-    let a = z.component_mul(&dscale);
-    Ok(([a[0], a[1], a[2], a[3], a[4], a[5]], condition))
+    solve_equilibrated_impl!(n, rhs, units, 6)
 }
 
 /// The column units of [`solve_equilibrated`] for a camera: the inverse half

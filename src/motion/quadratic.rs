@@ -180,44 +180,7 @@ pub fn solve_equilibrated8(
     rhs: &Vector8,
     units: [f64; 8],
 ) -> Result<([f64; 8], f64), Degeneracy> {
-    if !n.iter().chain(rhs.iter()).all(|v| v.is_finite()) {
-        return Err(Degeneracy::NonFinite {
-            what: "normal equations",
-        });
-    }
-    let mut dscale = Vector8::zeros();
-    for k in 0..8 {
-        let v = n[(k, k)];
-        if v.is_nan() || v <= 0.0 {
-            return Err(Degeneracy::IllConditioned {
-                condition: f64::INFINITY,
-            });
-        }
-        dscale[k] = 1.0 / v.sqrt();
-    }
-    let s = Matrix8::from_fn(|a, b| n[(a, b)] * units[a] * units[b]);
-    let eig = nalgebra::SymmetricEigen::new(s);
-    let lmax = eig.eigenvalues.max();
-    let lmin = eig.eigenvalues.min();
-    let condition = if lmin > 0.0 && lmax.is_finite() {
-        lmax / lmin
-    } else {
-        f64::INFINITY
-    };
-    if !condition.is_finite() {
-        return Err(Degeneracy::IllConditioned { condition });
-    }
-    let c = Matrix8::from_fn(|a, b| n[(a, b)] * dscale[a] * dscale[b]);
-    let z = match c.cholesky() {
-        Some(ch) => ch.solve(&rhs.component_mul(&dscale)),
-        None => {
-            return Err(Degeneracy::IllConditioned {
-                condition: f64::INFINITY,
-            })
-        }
-    };
-    let a = z.component_mul(&dscale);
-    Ok(([a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]], condition))
+    crate::motion::affine::solve_equilibrated_impl!(n, rhs, units, 8)
 }
 
 impl Moments {

@@ -271,7 +271,10 @@ fn rendered_floor_quadratic_model_removes_the_affine_bias() {
     assert!(a4_worst_quad <= 1.0, "robust quadratic a4: {a4_worst_quad}");
     assert!(worst[2] <= 1.0, "robust affine misses the tolerance");
     assert!(worst[3] <= 1.0, "robust quadratic misses the tolerance");
-    assert!(worst[0] <= 1.5 && worst[1] <= 1.5, "plain LS beyond 1.5× the tolerance");
+    assert!(
+        worst[0] <= 1.5 && worst[1] <= 1.5,
+        "plain LS beyond 1.5× the tolerance"
+    );
     let _ = bias_gap;
 }
 

@@ -184,13 +184,20 @@ impl Recorder {
         let _ = self.stream().log("detection/segmentation", &img);
         let boxes = rerun::Boxes2D::from_mins_and_sizes(
             regions.iter().map(|r| [r.bbox[0] as f32, r.bbox[1] as f32]),
-            regions.iter().map(|r| [(r.bbox[2] - r.bbox[0]) as f32, (r.bbox[3] - r.bbox[1]) as f32]),
+            regions.iter().map(|r| {
+                [
+                    (r.bbox[2] - r.bbox[0]) as f32,
+                    (r.bbox[3] - r.bbox[1]) as f32,
+                ]
+            }),
         )
         .with_labels(regions.iter().map(|r| r.motion.label()))
         .with_colors([[255, 80, 80]]);
         let _ = self.stream().log("detection/segmentation/regions", &boxes);
         if let Some(iou) = m.iou {
-            let _ = self.stream().log("plots/detection/iou", &rerun::Scalars::single(iou));
+            let _ = self
+                .stream()
+                .log("plots/detection/iou", &rerun::Scalars::single(iou));
         }
         let _ = self.stream().log(
             "plots/detection/false_positive_fraction",

@@ -495,6 +495,25 @@ impl Renderer {
     }
 
     fn raster_all(&mut self, frame: &mut Frame) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above). Only the
+            // instruction selection changes (no FMA contraction): the results
+            // are bit-identical to the generic path.
+            unsafe { self.raster_all_avx2(frame) };
+            return;
+        }
+        self.raster_all_impl(frame)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn raster_all_avx2(&mut self, frame: &mut Frame) {
+        self.raster_all_impl(frame)
+    }
+
+    #[inline(always)]
+    fn raster_all_impl(&mut self, frame: &mut Frame) {
         if self.samples == 4 {
             self.raster_all_s::<4>(&RGSS4, frame);
         } else {
@@ -503,6 +522,7 @@ impl Renderer {
     }
 
     /// Rasterizes every tile with `S` samples per pixel at `offsets`.
+    #[inline(always)]
     fn raster_all_s<const S: usize>(&mut self, offsets: &[[f32; 2]; S], frame: &mut Frame) {
         let (w, h) = (self.k.width, self.k.height);
         let tiles_x = w.div_ceil(TILE);

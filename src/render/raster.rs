@@ -133,6 +133,9 @@ pub fn setup(
     })
 }
 
+/// Slack (pixels) of the conservative row spans of [`cover_tile`].
+const SPAN_SLACK: f32 = 0.05;
+
 /// Owner of an uncovered sample.
 pub const NO_TRI: u32 = u32::MAX;
 
@@ -171,6 +174,11 @@ pub struct TileBuf {
     pub gray: Vec<f32>,
     /// The triangles binned to the tile, by slot.
     pub slots: Vec<Slot>,
+    /// Background id of the pending clear.
+    bg_id: u16,
+    /// A clear is pending: the depth, id and owner buffers still hold the
+    /// previous tile (see [`TileBuf::clear`]).
+    pending: bool,
 }
 
 impl TileBuf {
@@ -183,16 +191,30 @@ impl TileBuf {
             sid: vec![NO_TRI; TILE * TILE * samples],
             gray: vec![0.0; TILE * TILE],
             slots: Vec::with_capacity(256),
+            bg_id: 0,
+            pending: false,
         }
     }
 
-    /// Clears to "no surface" with the given background id.
+    /// Clears to "no surface" with the given background id. The clear is
+    /// lazy: the first [`cover_tile`] or [`shade_tile`] performs it, and a
+    /// first triangle covering the whole tile overwrites the buffers
+    /// instead (same result, no fill).
     pub fn clear(&mut self, bg_id: u16) {
-        self.cq.fill(0.0);
-        self.cid.fill(bg_id);
-        self.sq.fill(0.0);
-        self.sid.fill(NO_TRI);
         self.slots.clear();
+        self.bg_id = bg_id;
+        self.pending = true;
+    }
+
+    /// Performs a pending clear.
+    fn flush(&mut self) {
+        if self.pending {
+            self.cq.fill(0.0);
+            self.cid.fill(self.bg_id);
+            self.sq.fill(0.0);
+            self.sid.fill(NO_TRI);
+            self.pending = false;
+        }
     }
 }
 
@@ -332,7 +354,9 @@ impl<const S: usize> Local<S> {
     }
 
     /// Conservative span of pixel centres of row `j` where any sample may be
-    /// inside (one pixel of slack on each side for rounding).
+    /// inside. The slack of [`SPAN_SLACK`] pixels (plus a relative term)
+    /// exceeds the f32 rounding of both this estimate and the exact tests by
+    /// orders of magnitude for tile-local coordinates.
     #[inline(always)]
     fn row(&self, j: i32) -> Option<Row> {
         let yl = j as f32 + 0.5;
@@ -342,10 +366,11 @@ impl<const S: usize> Local<S> {
         for e in 0..3 {
             let lim = -self.margin[e] - 1e-3 - r[e];
             let x = lim * self.inv_ea[e] - 0.5;
+            let slack = SPAN_SLACK + 1e-5 * x.abs();
             if self.ea[e] > 0.0 {
-                lo = lo.max(floorf(x) - 1.0);
+                lo = lo.max(floorf(x - slack));
             } else if self.ea[e] < 0.0 {
-                hi = hi.min(ceilf(x) + 1.0);
+                hi = hi.min(ceilf(x + slack));
             } else if lim > 0.0 {
                 hi = -1.0;
             }
@@ -398,8 +423,8 @@ impl<const S: usize> Local<S> {
     }
 
     /// The pixels `[a, b)` of the span `row` whose centre and samples are all
-    /// inside. The analytic estimate is shrunk by one pixel and checked with
-    /// the exact tests at both ends; the tests are monotone along a row
+    /// inside. The analytic estimate is checked with the exact tests at both
+    /// ends (and shrunk until they pass); the tests are monotone along a row
     /// (`a x + r` rounds monotonically in `x`), so the whole range passes them.
     #[inline(always)]
     fn interior(&self, row: &Row) -> (i32, i32) {
@@ -409,9 +434,9 @@ impl<const S: usize> Local<S> {
             let lim = self.margin[e] - row.r[e];
             let x = lim * self.inv_ea[e] - 0.5;
             if self.ea[e] > 0.0 {
-                a = a.max(ceilf(x) + 1.0);
+                a = a.max(ceilf(x));
             } else if self.ea[e] < 0.0 {
-                b = b.min(floorf(x) - 1.0);
+                b = b.min(floorf(x));
             } else if lim > 0.0 {
                 b = -1.0;
             }
@@ -443,6 +468,7 @@ impl<const S: usize> Local<S> {
 /// samples are all inside skip the edge tests; `full` (from [`classify`])
 /// says the triangle covers the whole tile.
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[inline(always)]
 pub fn cover_tile<const S: usize>(
     t: &Setup,
     tx: i32,
@@ -454,6 +480,15 @@ pub fn cover_tile<const S: usize>(
     buf: &mut TileBuf,
 ) {
     let l = Local::<S>::new(t, tx, ty, tw, th, offsets);
+    // The first triangle of a tile that it covers wholly compares against
+    // the cleared values instead of reading them (it writes every pixel).
+    let store = buf.pending && full;
+    if store {
+        buf.pending = false;
+    } else {
+        buf.flush();
+    }
+    let bg_id = buf.bg_id;
     let (txf, tyf) = (tx as f64, ty as f64);
     // Triangles of one surface share a slot (same attribute planes).
     let slot = match buf.slots.iter().rposition(|s| s.surf == t.surf) {
@@ -497,7 +532,8 @@ pub fn cover_tile<const S: usize>(
         } else {
             l.interior(&row)
         };
-        let mut edge_px = |i: i32| {
+        for i in (row.lo..a).chain(b..=row.hi) {
+            // Edge pixel: exact tests of the centre and every sample.
             let xl = i as f32 + 0.5;
             let (centre, mask) = l.test(&row.r, xl);
             let qc = pq[1] * xl + q_row;
@@ -514,12 +550,6 @@ pub fn cover_tile<const S: usize>(
                     sid[sb + k] = slot;
                 }
             }
-        };
-        for i in row.lo..a {
-            edge_px(i);
-        }
-        for i in b..=row.hi {
-            edge_px(i);
         }
         let (a, b) = (a as usize, b as usize);
         let cqr = &mut cq[rowp + a..rowp + b];
@@ -534,15 +564,23 @@ pub fn cover_tile<const S: usize>(
             .zip(sidr.iter_mut())
         {
             let qc = pq[1] * xl + q_row;
-            let win = qc > *cqp;
-            *cqp = if win { qc } else { *cqp };
-            *cidp = if win { id } else { *cidp };
-            for k in 0..S {
-                let qk = qc + dq[k];
-                let pass = qk > sqp[k];
-                sqp[k] = if pass { qk } else { sqp[k] };
-                sip[k] = if pass { slot } else { sip[k] };
-            }
+            let (oq, oid) = if store { (0.0, bg_id) } else { (*cqp, *cidp) };
+            let win = qc > oq;
+            *cqp = if win { qc } else { oq };
+            *cidp = if win { id } else { oid };
+            // Branch-free selects (bit masks) so that the S samples form
+            // one vector operation.
+            let (oq, oid) = if store {
+                ([0.0; S], [NO_TRI; S])
+            } else {
+                (*sqp, *sip)
+            };
+            let m: [u32; S] =
+                std::array::from_fn(|k| 0u32.wrapping_sub((qc + dq[k] > oq[k]) as u32));
+            *sqp = std::array::from_fn(|k| {
+                f32::from_bits(((qc + dq[k]).to_bits() & m[k]) | (oq[k].to_bits() & !m[k]))
+            });
+            *sip = std::array::from_fn(|k| (slot & m[k]) | (oid[k] & !m[k]));
             xl += 1.0;
         }
     }
@@ -624,7 +662,9 @@ fn shade_run(slot: &mut Slot, j: i32, i0: usize, i1: usize, sh: &Shading, out: &
 /// Shading pass over a `tw × th` tile after [`cover_tile`] ran for all its
 /// triangles: writes every pixel's gray level (mean of its samples) to
 /// `buf.gray`.
+#[inline(always)]
 pub fn shade_tile<const S: usize>(tw: usize, th: usize, buf: &mut TileBuf, sh: &Shading) {
+    buf.flush();
     let TileBuf {
         sid, gray, slots, ..
     } = buf;

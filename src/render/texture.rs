@@ -26,8 +26,10 @@ pub const TEXELS_PER_FEATURE: f64 = 4.0;
 pub struct MipTexture {
     /// Level-0 side in texels (a power of two).
     pub size: u32,
-    /// All levels, level 0 first, each `side²` samples row-major.
-    data: Vec<f32>,
+    /// All levels, level 0 first, each `side²` texel pairs row-major: texel
+    /// `(x, y)` and its right neighbour `(x + 1, y)` (wrapping), so that a
+    /// bilinear lookup needs two loads instead of four.
+    data: Vec<[f32; 2]>,
     /// Start of each level in `data`.
     offsets: Vec<usize>,
     /// Highest level index.
@@ -114,6 +116,16 @@ impl MipTexture {
             side = half;
         }
         let max_level = (offsets.len() - 1) as u32;
+        let mut pairs = Vec::with_capacity(data.len());
+        let mut side = n;
+        for &start in &offsets {
+            for j in 0..side {
+                let row = &data[start + j * side..start + (j + 1) * side];
+                pairs.extend((0..side).map(|i| [row[i], row[(i + 1) % side]]));
+            }
+            side = (side / 2).max(1);
+        }
+        let data = pairs;
         MipTexture {
             size,
             data,
@@ -158,7 +170,6 @@ impl MipTexture {
         let (iy, ty) = floor_frac(y);
         let x0 = (ix & lv.mask) as usize;
         let y0 = (iy & lv.mask) as usize;
-        let x1 = ((ix + 1) & lv.mask) as usize;
         let y1 = ((iy + 1) & lv.mask) as usize;
         let side2 = 1usize << (2 * lv.shift);
         let d = &self.data[lv.offset..lv.offset + side2];
@@ -166,12 +177,7 @@ impl MipTexture {
         let m = side2 - 1;
         // Indices are masked into the level, so the checks below never fail
         // (and the optimiser can drop them).
-        let (a, b, c, e) = (
-            d[(r0 + x0) & m],
-            d[(r0 + x1) & m],
-            d[(r1 + x0) & m],
-            d[(r1 + x1) & m],
-        );
+        let ([a, b], [c, e]) = (d[(r0 + x0) & m], d[(r1 + x0) & m]);
         let top = a + (b - a) * tx;
         let bot = c + (e - c) * tx;
         top + (bot - top) * ty
@@ -198,7 +204,7 @@ impl MipTexture {
         let m = (side2 - 1) as u32;
         // Exactly `m + 1` texels: the masked indices below need no checks.
         let d = &self.data[lv.offset..lv.offset + side2][..m as usize + 1];
-        let mut idx = [[0u32; 4]; LANES];
+        let mut idx = [[0u32; 2]; LANES];
         let mut tx = [0f32; LANES];
         let mut ty = [0f32; LANES];
         for k in 0..LANES {
@@ -210,15 +216,15 @@ impl MipTexture {
             ty[k] = fy;
             let x0 = (ix & lv.mask) as u32;
             let y0 = (iy & lv.mask) as u32;
-            let x1 = ((ix + 1) & lv.mask) as u32;
             let y1 = ((iy + 1) & lv.mask) as u32;
             let (r0, r1) = (y0 << lv.shift, y1 << lv.shift);
-            idx[k] = [(r0 + x0) & m, (r0 + x1) & m, (r1 + x0) & m, (r1 + x1) & m];
+            idx[k] = [(r0 + x0) & m, (r1 + x0) & m];
         }
         let mut t = [[0f32; 4]; LANES];
         for k in 0..LANES {
             // Indices are masked into the level: the checks never fail.
-            t[k] = idx[k].map(|i| d[i as usize]);
+            let ([a, b], [c, e]) = (d[idx[k][0] as usize], d[idx[k][1] as usize]);
+            t[k] = [a, b, c, e];
         }
         let mut out = [0f32; LANES];
         for k in 0..LANES {
@@ -254,7 +260,7 @@ impl MipTexture {
     /// The level-0 texel at integer coordinates (wrapping).
     pub fn texel(&self, i: i64, j: i64) -> f32 {
         let m = self.size as i64 - 1;
-        self.data[((j & m) * self.size as i64 + (i & m)) as usize]
+        self.data[((j & m) * self.size as i64 + (i & m)) as usize][0]
     }
 }
 

@@ -16,8 +16,8 @@ pub use locate::InputError;
 pub use sections::{CameraConfig, Meta, WorldKind};
 
 use crate::control::LawConfig;
-use crate::error::FieldError;
 use crate::detect::DetectionConfig;
+use crate::error::FieldError;
 use crate::motion::EstimatorConfig;
 use crate::robot::RobotConfig;
 use crate::scene::SceneConfig;

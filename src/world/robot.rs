@@ -20,8 +20,8 @@
 use super::{angle_to_axis_deg, classify, ControlConfig, ControlMode, RunStatus, TickRecord};
 use crate::camera::{FocalPoint, Intrinsics, Pose};
 use crate::control::Law;
-use crate::error::{finite, positive, FieldError};
 use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector};
+use crate::error::{finite, positive, FieldError};
 use crate::motion::{Estimator, EstimatorConfig};
 use crate::observation::{Observation, PanTilt};
 use crate::record::Recorder;
@@ -453,7 +453,9 @@ impl RobotExperiment {
     /// the FOE at the image centre (the aligned configuration), and scores it
     /// against the renderer's mask of the moving box in the second frame.
     fn detect(&mut self) {
-        let Some(det) = &mut self.detector else { return };
+        let Some(det) = &mut self.detector else {
+            return;
+        };
         let out = det.detect_with_derivatives(
             self.estimator.derivatives(),
             self.run.frame_interval,
@@ -474,13 +476,24 @@ impl RobotExperiment {
     }
 
     fn log_detection(&mut self, rec: &Recorder) {
-        let (Some(det), Some(out)) = (&self.detector, &self.last_detection) else { return };
+        let (Some(det), Some(out)) = (&self.detector, &self.last_detection) else {
+            return;
+        };
         // Fig. 16: the moving region rendered gray over the image.
         self.segmentation.clear();
-        self.segmentation.extend(
-            self.image_u8.iter().zip(det.labels()).map(|(&p, &l)| if l == 1 { 128 } else { p }),
+        self.segmentation
+            .extend(
+                self.image_u8
+                    .iter()
+                    .zip(det.labels())
+                    .map(|(&p, &l)| if l == 1 { 128 } else { p }),
+            );
+        rec.log_segmentation(
+            &self.camera,
+            &self.segmentation,
+            det.regions(),
+            &out.metrics,
         );
-        rec.log_segmentation(&self.camera, &self.segmentation, det.regions(), &out.metrics);
     }
 
     fn log_iteration(&mut self, rec: &Recorder, r: &TickRecord, pose0: &Pose) {

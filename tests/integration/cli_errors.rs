@@ -242,12 +242,20 @@ fn scenario_docs_cover_every_field() {
     let out = dynservo(&["show", "all.toml"], &d);
     assert!(out.status.success());
     let shown: toml::Table = toml::from_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
-    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/scenarios.md")).unwrap();
+    let docs =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/scenarios.md")).unwrap();
     fn walk(prefix: &str, t: &toml::Table, docs: &str, missing: &mut Vec<String>) {
-        let heading = format!("`[{prefix}]`");
-        let section = docs.split(&heading).nth(1).map(|s| s.split("\n#").next().unwrap_or(""));
+        let heading = format!("`[{prefix}]`\n");
+        let section = docs
+            .split(&heading)
+            .nth(1)
+            .map(|s| s.split("\n#").next().unwrap_or(""));
         for (k, v) in t {
-            let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            let path = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
             match v {
                 toml::Value::Table(sub) => walk(&path, sub, docs, missing),
                 _ => {

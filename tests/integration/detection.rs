@@ -6,13 +6,19 @@ fn detection(name: &str) -> serde_json::Value {
     let d = tmpdir(name);
     let s = run_builtin(name, &d);
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join(format!("{name}.json"))).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.join(format!("{name}.json"))).unwrap())
+            .unwrap();
     assert_eq!(json["scenario"], name, "{s:?}");
     json["detection"].clone()
 }
 
 fn labels(v: &serde_json::Value) -> Vec<String> {
-    v["labels"].as_array().unwrap().iter().map(|l| l.as_str().unwrap().to_string()).collect()
+    v["labels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap().to_string())
+        .collect()
 }
 
 #[test]
@@ -67,7 +73,10 @@ fn robot_recording_has_the_3d_view_and_images() {
     ] {
         assert!(ins.entities.contains(e), "missing {e}");
     }
-    assert!(ins.entities.iter().any(|e| e.starts_with("world/robot/")), "no robot links");
+    assert!(
+        ins.entities.iter().any(|e| e.starts_with("world/robot/")),
+        "no robot links"
+    );
     let fa = ins.final_angle_deg().unwrap();
     assert!((fa - s.final_angle_deg).abs() < 1e-9);
 }

@@ -64,7 +64,10 @@ fn continuous_is_less_precise_than_discrete() {
         let csv = d.join(format!("{name}.csv"));
         let (t, a) = (column(&csv, "sim_time"), column(&csv, "angle_deg"));
         let i = a.iter().rposition(|v| *v >= 2.0).map_or(0, |i| i + 1);
-        (t.get(i).copied().unwrap_or(f64::INFINITY), s.final_angle_deg)
+        (
+            t.get(i).copied().unwrap_or(f64::INFINITY),
+            s.final_angle_deg,
+        )
     };
     let (td, ad) = settle("robot-vel22-discrete");
     let (tc, ac) = settle("robot-vel22-continuous");
@@ -92,7 +95,15 @@ q_start = [-0.3, 0.0, 0.3, 0.0, 1.047, 0.0]
 fn robot_bad(dir: &std::path::Path, name: &str, urdf_line: &str, expect: &[&str]) {
     let p = dir.join(name);
     std::fs::write(&p, ROBOT.replace("URDF_LINE", urdf_line)).unwrap();
-    let out = dynservo(&["run", p.to_str().unwrap(), "--out", dir.join("x.rrd").to_str().unwrap()], dir);
+    let out = dynservo(
+        &[
+            "run",
+            p.to_str().unwrap(),
+            "--out",
+            dir.join("x.rrd").to_str().unwrap(),
+        ],
+        dir,
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{name}: {err}");
     assert!(!err.contains("panicked"), "{err}");
@@ -104,36 +115,89 @@ fn robot_bad(dir: &std::path::Path, name: &str, urdf_line: &str, expect: &[&str]
 #[test]
 fn bad_robot_inputs_are_clear_errors() {
     let d = tmpdir("badrobot");
-    let good = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/afma6.urdf")).unwrap();
+    let good =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/afma6.urdf")).unwrap();
     robot_bad(&d, "missing.toml", "urdf = \"nope.urdf\"", &["nope.urdf"]);
-    std::fs::write(d.join("broken.urdf"), "<robot name=\"x\">\n  <link name=\"a\">\n</robot>\n").unwrap();
+    std::fs::write(
+        d.join("broken.urdf"),
+        "<robot name=\"x\">\n  <link name=\"a\">\n</robot>\n",
+    )
+    .unwrap();
     robot_bad(&d, "xml.toml", "urdf = \"broken.urdf\"", &["broken.urdf"]);
-    std::fs::write(d.join("nocam.urdf"), good.replace("name=\"camera\"", "name=\"kamera\"")).unwrap();
-    robot_bad(&d, "nocam.toml", "urdf = \"nocam.urdf\"", &["nocam.urdf", "camera"]);
-    robot_bad(&d, "camlink.toml", "camera_link = \"no_such_link\"", &["no_such_link"]);
+    std::fs::write(
+        d.join("nocam.urdf"),
+        good.replace("name=\"camera\"", "name=\"kamera\""),
+    )
+    .unwrap();
+    robot_bad(
+        &d,
+        "nocam.toml",
+        "urdf = \"nocam.urdf\"",
+        &["nocam.urdf", "camera"],
+    );
+    robot_bad(
+        &d,
+        "camlink.toml",
+        "camera_link = \"no_such_link\"",
+        &["no_such_link"],
+    );
     let five = good.replacen("type=\"prismatic\"", "type=\"fixed\"", 1);
     std::fs::write(d.join("five.urdf"), five).unwrap();
-    robot_bad(&d, "five.toml", "urdf = \"five.urdf\"", &["five.urdf", "exactly 6 actuated joints"]);
+    robot_bad(
+        &d,
+        "five.toml",
+        "urdf = \"five.urdf\"",
+        &["five.urdf", "exactly 6 actuated joints"],
+    );
     // Start pose outside the joint limits: located in the scenario file.
     let p = d.join("limits.toml");
-    std::fs::write(&p, ROBOT.replace("URDF_LINE", "").replace("1.047, 0.0]", "3.0, 0.0]")).unwrap();
+    std::fs::write(
+        &p,
+        ROBOT
+            .replace("URDF_LINE", "")
+            .replace("1.047, 0.0]", "3.0, 0.0]"),
+    )
+    .unwrap();
     let out = dynservo(&["run", p.to_str().unwrap()], &d);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("limits.toml:10:") && err.contains("robot.q_start[4]"), "{err}");
+    assert!(
+        err.contains("limits.toml:11:33") && err.contains("robot.q_start[4]"),
+        "{err}"
+    );
 }
 
 #[test]
 fn render_and_estimate_commands() {
     let d = tmpdir("render");
     let out = dynservo(&["render", "scene-floor", "--out", "f0.png"], &d);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let out = dynservo(&["render", "scene-floor", "--out", "f1.png", "--frame", "1"], &d);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = dynservo(
+        &["render", "scene-floor", "--out", "f1.png", "--frame", "1"],
+        &d,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let img = dynservo::motion::io::read_gray(&d.join("f0.png")).unwrap();
     assert_eq!((img.width, img.height), (182, 128));
-    let out = dynservo(&["estimate", "f0.png", "f1.png", "--json", "--method", "robust"], &d);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dynservo(
+        &[
+            "estimate", "f0.png", "f1.png", "--json", "--method", "robust",
+        ],
+        &d,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for key in ["foe", "affine", "inv_tau", "pixels_used", "status"] {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
@@ -144,7 +208,12 @@ fn render_and_estimate_commands() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.png"));
     std::fs::write(d.join("small.pgm"), b"P5\n4 4\n255\n0123456789abcdef").unwrap();
     let out = dynservo(&["estimate", "f0.png", "small.pgm"], &d);
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let out = dynservo(&["estimate", "f0.png", "f1.png", "--method", "magic"], &d);
     assert_eq!(out.status.code(), Some(2));
     std::fs::write(d.join("text.png"), b"not a png").unwrap();
