@@ -90,6 +90,42 @@ fn render_cases(out: &mut Vec<Case>) {
     }
 }
 
+fn detection_cases(out: &mut Vec<Case>) {
+    use crate::detect::sweep::{default_scene_renderer, render_pair, PairSpec};
+    use crate::detect::{DetectionConfig, Detector};
+    let Ok((scene, mut r)) = default_scene_renderer() else {
+        return;
+    };
+    let spec = PairSpec::default();
+    let Ok(pair) = render_pair(&mut r, &scene, &spec) else {
+        return;
+    };
+    let k = *r.intrinsics();
+    let Ok(mut est) = Estimator::new(k, EstimatorConfig::default()) else {
+        return;
+    };
+    if est
+        .estimate(&pair.f0, &pair.f1, spec.frame_interval, PanTilt::ZERO)
+        .is_err()
+    {
+        return;
+    }
+    let Ok(mut det) = Detector::new(k, DetectionConfig::default()) else {
+        return;
+    };
+    let centre = crate::camera::FocalPoint::new(0.0, 0.0);
+    let dt = spec.frame_interval;
+    out.push(Case {
+        group: "detect",
+        name: "detection from the estimator's derivatives (rendered pair, pulled box)".into(),
+        size: Some((k.width, k.height)),
+        target_ms: Some(0.5),
+        run: Box::new(move || {
+            let _ = det.detect_with_derivatives(est.derivatives(), dt, centre);
+        }),
+    });
+}
+
 fn robot_cases(out: &mut Vec<Case>) {
     let Ok(loaded) = crate::scenario::load("robot-vel22-discrete") else {
         return;
@@ -148,6 +184,7 @@ pub fn cases() -> Vec<Case> {
     let mut out = Vec::new();
     motion_cases(&mut out);
     render_cases(&mut out);
+    detection_cases(&mut out);
     robot_cases(&mut out);
     scenario_case(&mut out, "paper-fig10-vel22", 1000.0);
     scenario_case(&mut out, "robot-vel22-discrete", 2000.0);

@@ -601,8 +601,20 @@ fn push_mesh(
         .iter()
         .map(|v| [v.u, v.v, v.s, 0.0, 0.0])
         .collect();
-    let (surfs, next) = surface::surface_ids(&m.positions, &attrs, &m.triangles, first_surf);
-    for (t, &surf) in m.triangles.iter().zip(&surfs) {
+    let (mut surfs, next) = surface::surface_ids(&m.positions, &attrs, &m.triangles, first_surf);
+    let mut triangles = &m.triangles[..];
+    // A one-surface grid (the floor) is rasterized as its two-triangle
+    // cover: same image, no internal edges.
+    let cover = surfs
+        .iter()
+        .all(|&s| s == surfs[0])
+        .then(|| surface::rectangle_cover(&m.positions, &m.triangles))
+        .flatten();
+    if let Some(c) = &cover {
+        triangles = &c[..];
+        surfs.truncate(2);
+    }
+    for (t, &surf) in triangles.iter().zip(&surfs) {
         tris.push(Tri {
             v: [t[0] + base, t[1] + base, t[2] + base],
             tex,

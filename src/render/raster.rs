@@ -643,7 +643,8 @@ fn shade_run(slot: &mut Slot, j: i32, i0: usize, i1: usize, sh: &Shading, out: &
         let mut v = [0f32; LANES];
         let mut s = [0f32; LANES];
         for k in 0..LANES {
-            let xl = (i + k) as f32 + 0.5;
+            // Via i32: the int-to-float conversion vectorises (same value).
+            let xl = (i as i32 + k as i32) as f32 + 0.5;
             // Perspective-correct attributes at the pixel centre.
             let wz = 1.0 / (pq[1] * xl + q_row).max(1e-6);
             u[k] = (pu[1] * xl + u_row) * wz;

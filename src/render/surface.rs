@@ -104,6 +104,61 @@ pub fn surface_ids(
     (ids, next)
 }
 
+/// When `tris` exactly tile an axis-aligned rectangle of a plane `z =
+/// const` (all counter-clockwise seen from +z, total area equal to the
+/// rectangle's, corners among the vertices) — the floor grid — returns two
+/// triangles over the same rectangle with the same orientation, built from
+/// the corner vertices. Rendering them instead of a surface's grid (whose
+/// triangles share one surface, so the image is the same up to rounding)
+/// removes the grid's internal edges from rasterization.
+pub fn rectangle_cover(pos: &[[f32; 3]], tris: &[[u32; 3]]) -> Option<[[u32; 3]; 2]> {
+    let z = pos.first()?[2];
+    if tris.len() <= 2
+        || pos
+            .iter()
+            .any(|p| p[2] != z || !p[0].is_finite() || !p[1].is_finite())
+    {
+        return None;
+    }
+    let used = || tris.iter().flatten().map(|&i| pos.get(i as usize));
+    if used().any(|p| p.is_none()) {
+        return None;
+    }
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in used().flatten() {
+        x0 = x0.min(p[0] as f64);
+        y0 = y0.min(p[1] as f64);
+        x1 = x1.max(p[0] as f64);
+        y1 = y1.max(p[1] as f64);
+    }
+    let mut area = 0.0;
+    for t in tris {
+        let [a, b, c] = t.map(|i| pos[i as usize].map(|v| v as f64));
+        let cross = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+        if cross <= 0.0 {
+            return None;
+        }
+        area += 0.5 * cross;
+    }
+    let rect = (x1 - x0) * (y1 - y0);
+    if !(rect > 0.0 && (area - rect).abs() <= 1e-9 * rect) {
+        return None;
+    }
+    let corner = |x: f64, y: f64| {
+        tris.iter()
+            .flatten()
+            .copied()
+            .find(|&i| pos[i as usize][0] as f64 == x && pos[i as usize][1] as f64 == y)
+    };
+    let (a, b, c, d) = (
+        corner(x0, y0)?,
+        corner(x1, y0)?,
+        corner(x1, y1)?,
+        corner(x0, y1)?,
+    );
+    Some([[a, b, c], [a, c, d]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -128,5 +183,19 @@ mod tests {
         let (ids, _) = surface_ids(&pos, &attrs2, &[[0, 1, 2], [0, 2, 3], [0, 1, 4]], 0);
         assert_ne!(ids[0], ids[1]);
         assert_ne!(ids[0], ids[2]);
+    }
+
+    #[test]
+    fn a_tiled_rectangle_is_covered_by_two_triangles() {
+        // A 2×1 grid of unit quads on z = 0.5.
+        let pos: Vec<[f32; 3]> = (0..6)
+            .map(|k| [(k % 3) as f32, (k / 3) as f32, 0.5])
+            .collect();
+        let tris = [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]];
+        assert_eq!(rectangle_cover(&pos, &tris), Some([[0, 2, 5], [0, 5, 3]]));
+        // A hole (one triangle missing) or a flipped triangle: no cover.
+        assert_eq!(rectangle_cover(&pos, &tris[..3]), None);
+        let flipped = [[0, 1, 4], [0, 3, 4], [1, 2, 5], [1, 5, 4]];
+        assert_eq!(rectangle_cover(&pos, &flipped), None);
     }
 }

@@ -267,3 +267,30 @@ fn same_scenario_same_numbers() {
     let b = std::fs::read(d2.join("paper-fig9-vel20.csv")).unwrap();
     assert_eq!(a, b);
 }
+
+/// Regression pins: the final angle and status of every kinematic scenario.
+#[test]
+fn final_angles_are_pinned() {
+    let pins: [(&str, f64, f64, &str); 5] = [
+        ("paper-fig7-foe", 1.207e-6, 1e-7, "converged"),
+        ("paper-fig8-accel", 179.752_03, 1e-4, "reversed"),
+        ("paper-fig9-vel20", 1.113_08e-3, 1e-7, "converged"),
+        ("paper-fig10-vel22", 0.0, 1e-9, "converged"),
+        (
+            "vel20-deep-scene",
+            113.538_07,
+            1e-4,
+            "degenerate:non_positive_w",
+        ),
+    ];
+    for (name, angle, tol, status) in pins {
+        let d = tmpdir(&format!("pin-{name}"));
+        let s = run_builtin(name, &d);
+        assert!(
+            (s.final_angle_deg - angle).abs() <= tol,
+            "{name}: {} vs pinned {angle}",
+            s.final_angle_deg
+        );
+        assert_eq!(s.status, status, "{name}");
+    }
+}

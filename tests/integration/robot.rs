@@ -222,3 +222,29 @@ fn render_and_estimate_commands() {
     let out = dynservo(&["render", "paper-fig7-foe", "--out", "k.png"], &d);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Regression pins of every robot scenario's final angle (deterministic
+/// physics, rendering and estimation; the tolerance absorbs last-digit
+/// differences between optimisation levels).
+#[test]
+fn robot_final_angles_are_pinned() {
+    let pins: [(&str, f64, &str); 7] = [
+        ("robot-foe", 0.3704, "converged"),
+        ("robot-vel20-discrete", 0.2610, "converged"),
+        ("robot-vel22-discrete", 0.2610, "converged"),
+        ("robot-vel20-continuous", 0.3031, "converged"),
+        ("robot-vel22-continuous", 0.7344, "max_iterations"),
+        ("robot-accel", 43.838, "fixation"),
+        ("robot-vel22-moving-box", 0.6439, "max_iterations"),
+    ];
+    for (name, angle, status) in pins {
+        let d = tmpdir(&format!("pin-{name}"));
+        let s = run_builtin(name, &d);
+        assert!(
+            (s.final_angle_deg - angle).abs() <= 0.02,
+            "{name}: {} vs pinned {angle}",
+            s.final_angle_deg
+        );
+        assert_eq!(s.status, status, "{name}");
+    }
+}
