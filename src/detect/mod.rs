@@ -192,24 +192,7 @@ impl Detector {
     ) -> Result<DetectionSummary, Degeneracy> {
         self.reset_outputs();
         let k = self.cam;
-        if f0.width != f1.width || f0.height != f1.height {
-            return Err(bad(format!(
-                "frames differ in size ({}×{} vs {}×{})",
-                f0.width, f0.height, f1.width, f1.height
-            )));
-        }
-        if f0.width != k.width || f0.height != k.height {
-            return Err(bad(format!(
-                "frame size {}×{} differs from the camera's {}×{}",
-                f0.width, f0.height, k.width, k.height
-            )));
-        }
-        if f0.data.len() != k.width * k.height || f1.data.len() != f0.data.len() {
-            return Err(bad("frame buffer length does not match its size"));
-        }
-        if !f0.all_finite() || !f1.all_finite() {
-            return Err(bad("non-finite pixel values"));
-        }
+        crate::motion::check_pair(f0, f1, &k)?;
         self.smoother.smooth(f0, &mut self.s0);
         self.smoother.smooth(f1, &mut self.s1);
         let mut d = std::mem::take(&mut self.deriv);

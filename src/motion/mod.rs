@@ -232,6 +232,31 @@ fn bad(reason: impl Into<String>) -> Degeneracy {
     }
 }
 
+/// Checks that two frames can form a pair for camera `k`: same size as each
+/// other and as the camera, consistent buffers, finite pixels. Shared by the
+/// estimator and the detector of [`crate::detect`].
+pub fn check_pair(f0: &GrayImage, f1: &GrayImage, k: &Intrinsics) -> Result<(), Degeneracy> {
+    if f0.width != f1.width || f0.height != f1.height {
+        return Err(bad(format!(
+            "frames differ in size ({}×{} vs {}×{})",
+            f0.width, f0.height, f1.width, f1.height
+        )));
+    }
+    if f0.width != k.width || f0.height != k.height {
+        return Err(bad(format!(
+            "frame size {}×{} differs from the camera's {}×{}",
+            f0.width, f0.height, k.width, k.height
+        )));
+    }
+    if f0.data.len() != k.width * k.height || f1.data.len() != f0.data.len() {
+        return Err(bad("frame buffer length does not match its size"));
+    }
+    if !all_finite(&f0.data) || !all_finite(&f1.data) {
+        return Err(bad("non-finite pixel values"));
+    }
+    Ok(())
+}
+
 impl Estimator {
     /// An estimator for frames of the size of `cam`; fails on an invalid
     /// configuration or intrinsics (field `intrinsics`).
@@ -282,27 +307,10 @@ impl Estimator {
         self.deriv.width = 0;
         self.deriv.height = 0;
         let k = self.cam;
-        if f0.width != f1.width || f0.height != f1.height {
-            return Err(bad(format!(
-                "frames differ in size ({}×{} vs {}×{})",
-                f0.width, f0.height, f1.width, f1.height
-            )));
-        }
-        if f0.width != k.width || f0.height != k.height {
-            return Err(bad(format!(
-                "frame size {}×{} differs from the camera's {}×{}",
-                f0.width, f0.height, k.width, k.height
-            )));
-        }
+        check_pair(f0, f1, &k)?;
         let min = self.cfg.cell.max(5);
         if k.width < min || k.height < min {
             return Err(bad(format!("frames smaller than the {min}×{min} stencil")));
-        }
-        if f0.data.len() != k.width * k.height || f1.data.len() != f0.data.len() {
-            return Err(bad("frame buffer length does not match its size"));
-        }
-        if !all_finite(&f0.data) || !all_finite(&f1.data) {
-            return Err(bad("non-finite pixel values"));
         }
         if !(frame_interval.is_finite() && frame_interval > 0.0) {
             return Err(bad(format!(
