@@ -19,6 +19,10 @@
 //!    pixels wholly owned by one triangle (the interior) are shaded
 //!    [`LANES`] at a time with vectorised arithmetic; nothing hidden is shaded.
 //!
+//! With AVX2 (4 samples), the interior coverage loop and the search for the
+//! end of a wholly-owned run run 8 pixels per step with explicit intrinsics
+//! (same operations, bit-identical to the portable code).
+//!
 //! Edge functions are evaluated directly (not incrementally) with
 //! sign-symmetric formulas, so a shared edge gives exactly opposite values in
 //! its two triangles and inclusive tests leave no cracks. Depth is tested on
@@ -551,7 +555,30 @@ pub fn cover_tile<const S: usize>(
                 }
             }
         }
-        let (a, b) = (a as usize, b as usize);
+        let (mut a, b) = (a as usize, b as usize);
+        #[cfg(target_arch = "x86_64")]
+        if S == 4 && b - a >= 8 && std::arch::is_x86_feature_detected!("avx2") {
+            let n = (b - a) / 8 * 8;
+            let (p0, p1) = (rowp + a, rowp + a + n);
+            let dq4 = [dq[0], dq[1 % S], dq[2 % S], dq[3 % S]];
+            // SAFETY: AVX2 is available (checked just above); the slices
+            // hold exactly `n` pixels (`4 n` samples: S = 4).
+            unsafe {
+                cover_run4_avx2(
+                    &mut cq[p0..p1],
+                    &mut cid[p0..p1],
+                    &mut sq[p0 * S..p1 * S],
+                    &mut sid[p0 * S..p1 * S],
+                    a as i32,
+                    [pq[1], q_row],
+                    dq4,
+                    [id, bg_id],
+                    slot,
+                    store,
+                )
+            };
+            a += n;
+        }
         let cqr = &mut cq[rowp + a..rowp + b];
         let cidr = &mut cid[rowp + a..rowp + b];
         let (sqr, _) = sq[(rowp + a) * S..(rowp + b) * S].as_chunks_mut::<S>();
@@ -584,6 +611,126 @@ pub fn cover_tile<const S: usize>(
             xl += 1.0;
         }
     }
+}
+
+/// The interior loop of [`cover_tile`] for 4 samples per pixel, 8 pixels
+/// per step with AVX2: the same operations (no FMA) and selects as the
+/// portable loop, so bit-identical results. `cq`, `cid` hold `n` pixels (a
+/// multiple of 8) starting at tile column `a`, `sq`, `sid` their `4 n`
+/// samples; `q = [px, q_row]` is the row's q plane, `ids = [id, bg_id]`.
+///
+/// # Safety
+/// The CPU must support AVX2; `cq.len() == cid.len()`, a multiple of 8, and
+/// `sq.len() == sid.len() == 4 cq.len()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+unsafe fn cover_run4_avx2(
+    cq: &mut [f32],
+    cid: &mut [u16],
+    sq: &mut [f32],
+    sid: &mut [u32],
+    a: i32,
+    q: [f32; 2],
+    dq: [f32; 4],
+    ids: [u16; 2],
+    slot: u32,
+    store: bool,
+) {
+    use std::arch::x86_64::*;
+    let n = cq.len();
+    debug_assert!(n.is_multiple_of(8) && cid.len() == n && sq.len() == 4 * n && sid.len() == 4 * n);
+    // SAFETY: every access below is within the slices (lengths above).
+    unsafe {
+        let px = _mm256_set1_ps(q[0]);
+        let qrow = _mm256_set1_ps(q[1]);
+        let half = _mm256_set1_ps(0.5);
+        let step = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let dqv = _mm256_setr_ps(dq[0], dq[1], dq[2], dq[3], dq[0], dq[1], dq[2], dq[3]);
+        let idv = _mm_set1_epi16(ids[0] as i16);
+        let bgv = _mm_set1_epi16(ids[1] as i16);
+        let slotv = _mm256_set1_epi32(slot as i32);
+        let notri = _mm256_set1_epi32(NO_TRI as i32);
+        let zero = _mm256_setzero_ps();
+        let spread = [
+            _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
+            _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
+            _mm256_setr_epi32(4, 4, 4, 4, 5, 5, 5, 5),
+            _mm256_setr_epi32(6, 6, 6, 6, 7, 7, 7, 7),
+        ];
+        let mut c = 0;
+        while c < n {
+            let xi = _mm256_add_epi32(_mm256_set1_epi32(a + c as i32), step);
+            let xl = _mm256_add_ps(_mm256_cvtepi32_ps(xi), half);
+            let qc = _mm256_add_ps(_mm256_mul_ps(px, xl), qrow);
+            let pc = cq.as_mut_ptr().add(c);
+            let pi = cid.as_mut_ptr().add(c) as *mut __m128i;
+            let (oq, oid) = if store {
+                (zero, bgv)
+            } else {
+                (_mm256_loadu_ps(pc), _mm_loadu_si128(pi))
+            };
+            let m = _mm256_cmp_ps::<_CMP_GT_OQ>(qc, oq);
+            _mm256_storeu_ps(pc, _mm256_blendv_ps(oq, qc, m));
+            let mi = _mm256_castps_si256(m);
+            let m16 = _mm_packs_epi32(
+                _mm256_castsi256_si128(mi),
+                _mm256_extracti128_si256::<1>(mi),
+            );
+            _mm_storeu_si128(pi, _mm_blendv_epi8(oid, idv, m16));
+            for (k, sp) in spread.iter().enumerate() {
+                let qk = _mm256_add_ps(_mm256_permutevar8x32_ps(qc, *sp), dqv);
+                let ps = sq.as_mut_ptr().add(4 * c + 8 * k);
+                let pd = sid.as_mut_ptr().add(4 * c + 8 * k) as *mut __m256i;
+                let (oq, oid) = if store {
+                    (zero, notri)
+                } else {
+                    (_mm256_loadu_ps(ps), _mm256_loadu_si256(pd))
+                };
+                let m = _mm256_cmp_ps::<_CMP_GT_OQ>(qk, oq);
+                _mm256_storeu_ps(ps, _mm256_blendv_ps(oq, qk, m));
+                _mm256_storeu_si256(pd, _mm256_blendv_epi8(oid, slotv, _mm256_castps_si256(m)));
+            }
+            c += 8;
+        }
+    }
+}
+
+/// The first pixel `e ≥ i` of a row (4 samples per pixel, `row` its
+/// owners) before which every pixel from `i` has all its samples owned by
+/// `s0`, found 8 pixels at a time; stops early (the caller finishes the scan
+/// pixel by pixel) within the last 8 pixels of the row.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn run_end4_avx2(row: &[u32], mut i: usize, s0: u32) -> usize {
+    use std::arch::x86_64::*;
+    let n = row.len() / 4;
+    let sv = _mm256_set1_epi32(s0 as i32);
+    while i + 8 <= n {
+        let mut bits = 0u32;
+        for k in 0..4 {
+            // SAFETY: pixels i..i + 8 are in the row (4 owners each).
+            let v =
+                unsafe { _mm256_loadu_si256(row.as_ptr().add(4 * i + 8 * k) as *const __m256i) };
+            let eq = _mm256_cmpeq_epi32(v, sv);
+            bits |= (_mm256_movemask_ps(_mm256_castsi256_ps(eq)) as u32) << (8 * k);
+        }
+        if bits != u32::MAX {
+            // Pixel t is uniform iff its 4 bits (4t..4t + 4) are all set.
+            let mut t = 0;
+            while (bits >> (4 * t)) & 0xF == 0xF {
+                t += 1;
+            }
+            return i + t;
+        }
+        i += 8;
+    }
+    i
 }
 
 /// Mip levels of `slot`'s triangle for row `yl`, from the exact
@@ -682,6 +829,12 @@ pub fn shade_tile<const S: usize>(tw: usize, th: usize, buf: &mut TileBuf, sh: &
         while i < tw {
             if let Some(s0) = uniform(rowp + i) {
                 let mut e = i + 1;
+                #[cfg(target_arch = "x86_64")]
+                if S == 4 && std::arch::is_x86_feature_detected!("avx2") {
+                    let row = &sid[rowp * S..(rowp + tw) * S];
+                    // SAFETY: AVX2 is available (checked just above).
+                    e = unsafe { run_end4_avx2(row, e, s0) };
+                }
                 while e < tw && uniform(rowp + e) == Some(s0) {
                     e += 1;
                 }

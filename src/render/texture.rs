@@ -9,6 +9,9 @@
 //! around the pixel's footprint), which removes texture aliasing — the
 //! estimators differentiate the image, so aliasing would be error.
 //!
+//! With AVX2 the texel pairs of [`MipTexture::sample_lanes`] are fetched by
+//! gathers (bit-identical to the portable loads).
+//!
 //! Texture coordinates are in level-0 texels; one texel is a quarter of the
 //! finest feature size ([`TEXELS_PER_FEATURE`]), so the finest octave's
 //! lattice spacing is 4 texels.
@@ -204,7 +207,8 @@ impl MipTexture {
         let m = (side2 - 1) as u32;
         // Exactly `m + 1` texels: the masked indices below need no checks.
         let d = &self.data[lv.offset..lv.offset + side2][..m as usize + 1];
-        let mut idx = [[0u32; 2]; LANES];
+        let mut i0 = [0u32; LANES];
+        let mut i1 = [0u32; LANES];
         let mut tx = [0f32; LANES];
         let mut ty = [0f32; LANES];
         for k in 0..LANES {
@@ -218,12 +222,19 @@ impl MipTexture {
             let y0 = (iy & lv.mask) as u32;
             let y1 = ((iy + 1) & lv.mask) as u32;
             let (r0, r1) = (y0 << lv.shift, y1 << lv.shift);
-            idx[k] = [(r0 + x0) & m, (r1 + x0) & m];
+            i0[k] = (r0 + x0) & m;
+            i1[k] = (r1 + x0) & m;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is available (checked just above); every index is
+            // masked into `d` (`i0[k], i1[k] <= m`, and `d` has `m + 1` pairs).
+            return unsafe { bilerp_gather(d, &i0, &i1, &tx, &ty) };
         }
         let mut t = [[0f32; 4]; LANES];
         for k in 0..LANES {
             // Indices are masked into the level: the checks never fail.
-            let ([a, b], [c, e]) = (d[idx[k][0] as usize], d[idx[k][1] as usize]);
+            let ([a, b], [c, e]) = (d[i0[k] as usize], d[i1[k] as usize]);
             t[k] = [a, b, c, e];
         }
         let mut out = [0f32; LANES];
@@ -261,6 +272,50 @@ impl MipTexture {
     pub fn texel(&self, i: i64, j: i64) -> f32 {
         let m = self.size as i64 - 1;
         self.data[((j & m) * self.size as i64 + (i & m)) as usize][0]
+    }
+}
+
+/// The bilinear blend of [`MipTexture::bilinear_lanes`] with the texel
+/// pairs fetched by AVX2 gathers: same operations in the same order (no
+/// FMA), so bit-identical to the portable loads.
+///
+/// # Safety
+/// The CPU must support AVX2 and every index in `i0` and `i1` must be below `d.len()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn bilerp_gather(
+    d: &[[f32; 2]],
+    i0: &[u32; LANES],
+    i1: &[u32; LANES],
+    tx: &[f32; LANES],
+    ty: &[f32; LANES],
+) -> [f32; LANES] {
+    use std::arch::x86_64::*;
+    let base = d.as_ptr() as *const f32;
+    let (mut f0, mut f1) = ([0i32; LANES], [0i32; LANES]);
+    for k in 0..LANES {
+        // f32 index of the pair's first texel (< 2³¹: levels are ≤ 2²⁰ pairs).
+        f0[k] = (i0[k] * 2) as i32;
+        f1[k] = (i1[k] * 2) as i32;
+    }
+    // SAFETY: the caller guarantees the indices are in `d`, so every gathered
+    // f32 (pair element 0 or 1) is inside the slice.
+    unsafe {
+        let vi0 = _mm256_loadu_si256(f0.as_ptr() as *const __m256i);
+        let vi1 = _mm256_loadu_si256(f1.as_ptr() as *const __m256i);
+        let a = _mm256_i32gather_ps::<4>(base, vi0);
+        let b = _mm256_i32gather_ps::<4>(base.add(1), vi0);
+        let c = _mm256_i32gather_ps::<4>(base, vi1);
+        let e = _mm256_i32gather_ps::<4>(base.add(1), vi1);
+        let tx = _mm256_loadu_ps(tx.as_ptr());
+        let ty = _mm256_loadu_ps(ty.as_ptr());
+        let top = _mm256_add_ps(a, _mm256_mul_ps(_mm256_sub_ps(b, a), tx));
+        let bot = _mm256_add_ps(c, _mm256_mul_ps(_mm256_sub_ps(e, c), tx));
+        let out = _mm256_add_ps(top, _mm256_mul_ps(_mm256_sub_ps(bot, top), ty));
+        let mut r = [0f32; LANES];
+        _mm256_storeu_ps(r.as_mut_ptr(), out);
+        r
     }
 }
 
