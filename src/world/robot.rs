@@ -208,7 +208,7 @@ pub struct RobotExperiment {
     detector: Option<Detector>,
     gt_mask: Vec<u8>,
     segmentation: Vec<u8>,
-    last_detection: Option<DetectionOutcome>,
+    last_detection: Option<(DetectionMetrics, Option<&'static str>)>,
     velocity: DVec3,
     run: RobotLoopConfig,
     control: ControlConfig,
@@ -372,7 +372,7 @@ impl RobotExperiment {
         law: &Law,
         rotation: &mut PanTilt,
         rec: Option<&Recorder>,
-    ) -> Result<(TickRecord, Vec<StepReport>), RobotError> {
+    ) -> Result<(TickRecord, [Option<StepReport>; 3]), RobotError> {
         let present = match self.control.mode {
             ControlMode::Continuous => *rotation,
             ControlMode::Discrete => PanTilt::ZERO,
@@ -446,7 +446,7 @@ impl RobotExperiment {
         } else {
             step_pair
         };
-        Ok((r, settle.into_iter().chain([step_pair, step_cmd]).collect()))
+        Ok((r, [settle, Some(step_pair), Some(step_cmd)]))
     }
 
     /// Runs the detector on the pair just estimated (same derivatives), with
@@ -463,20 +463,22 @@ impl RobotExperiment {
         );
         self.frames[1].mask_into(MOVING_BOX_ID, &mut self.gt_mask);
         let m = metrics(det.labels(), &self.gt_mask);
-        self.last_detection = Some(DetectionOutcome {
-            metrics: m,
-            labels: region_labels(det.regions()),
-            degeneracy: out.err().map(|d| d.code()),
-        });
+        self.last_detection = Some((m, out.err().map(|d| d.code())));
     }
 
-    /// The detection of the last iteration.
-    pub fn last_detection(&self) -> Option<&DetectionOutcome> {
-        self.last_detection.as_ref()
+    /// The detection of the last iteration (region labels are built here,
+    /// not per iteration).
+    pub fn last_detection(&self) -> Option<DetectionOutcome> {
+        let (det, (m, degeneracy)) = (self.detector.as_ref()?, self.last_detection.as_ref()?);
+        Some(DetectionOutcome {
+            metrics: m.clone(),
+            labels: region_labels(det.regions()),
+            degeneracy: *degeneracy,
+        })
     }
 
     fn log_detection(&mut self, rec: &Recorder) {
-        let (Some(det), Some(out)) = (&self.detector, &self.last_detection) else {
+        let (Some(det), Some((metrics, _))) = (&self.detector, &self.last_detection) else {
             return;
         };
         // Fig. 16: the moving region rendered gray over the image.
@@ -488,12 +490,7 @@ impl RobotExperiment {
                     .zip(det.labels())
                     .map(|(&p, &l)| if l == 1 { 128 } else { p }),
             );
-        rec.log_segmentation(
-            &self.camera,
-            &self.segmentation,
-            det.regions(),
-            &out.metrics,
-        );
+        rec.log_segmentation(&self.camera, &self.segmentation, det.regions(), metrics);
     }
 
     fn log_iteration(&mut self, rec: &Recorder, r: &TickRecord, pose0: &Pose) {
@@ -535,7 +532,7 @@ impl RobotExperiment {
             let (r, reports) = self.iterate(k, law, &mut rotation, rec)?;
             on_tick(&r, self);
             records.push(r);
-            for rep in &reports {
+            for rep in reports.iter().flatten() {
                 // The first sub-step after a command change carries the motor's
                 // kick; the period mean is the tracking error of the drive.
                 lin = lin.max(rep.mean_linear_error);
@@ -574,7 +571,7 @@ impl RobotExperiment {
             max_angular_tracking_error: ang,
             min_camera_height: min_h,
             final_joints: self.arm.joint_positions(),
-            detection: self.last_detection.clone(),
+            detection: self.last_detection(),
         })
     }
 }

@@ -1,6 +1,7 @@
 //! Integration tests of dynservo, in one test binary (rerun makes every
 //! extra binary expensive to link).
 
+mod alloc;
 mod cli_errors;
 mod common;
 mod detection;
