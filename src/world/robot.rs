@@ -471,7 +471,7 @@ impl RobotExperiment {
     pub fn last_detection(&self) -> Option<DetectionOutcome> {
         let (det, (m, degeneracy)) = (self.detector.as_ref()?, self.last_detection.as_ref()?);
         Some(DetectionOutcome {
-            metrics: m.clone(),
+            metrics: *m,
             labels: region_labels(det.regions()),
             degeneracy: *degeneracy,
         })
