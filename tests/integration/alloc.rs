@@ -65,7 +65,7 @@ fn robot_iteration_allocates_only_in_the_physics_step() {
     // The same physics alone: the arm with the same scene props, stepped for
     // the same simulated time per iteration (settle + pair + command).
     let mut arm = dynservo::robot::RobotWorld::new(&sc.robot, &loaded.base_dir).unwrap();
-    let b = exp.scene().moving_box.clone().unwrap();
+    let b = exp.scene().moving_box.unwrap();
     arm.add_pulled_box(
         b.half_extents.to_array(),
         b.start_pose,
