@@ -422,8 +422,14 @@ impl<const S: usize> Local<S> {
     /// Whether the centre and every sample of pixel `i` are inside (exact tests).
     #[inline(always)]
     fn full(&self, r: &[f32; 3], i: i32) -> bool {
-        let (c, m) = self.test(r, i as f32 + 0.5);
-        c & (m == (1u32 << S) - 1)
+        // Rounding is monotone, so `min_k fl(e + d[k]) = fl(e + min_k d[k])`
+        // and `min_k d[k] = −margin ≤ 0` also covers the centre: the same
+        // answer as `test` with all bits set.
+        let xl = i as f32 + 0.5;
+        let e0 = self.ea[0] * xl + r[0];
+        let e1 = self.ea[1] * xl + r[1];
+        let e2 = self.ea[2] * xl + r[2];
+        (e0 - self.margin[0] >= 0.0) & (e1 - self.margin[1] >= 0.0) & (e2 - self.margin[2] >= 0.0)
     }
 
     /// The pixels `[a, b)` of the span `row` whose centre and samples are all
@@ -536,24 +542,44 @@ pub fn cover_tile<const S: usize>(
         } else {
             l.interior(&row)
         };
-        for i in (row.lo..a).chain(b..=row.hi) {
-            // Edge pixel: exact tests of the centre and every sample.
-            let xl = i as f32 + 0.5;
-            let (centre, mask) = l.test(&row.r, xl);
-            let qc = pq[1] * xl + q_row;
-            let p = rowp + i as usize;
-            if centre & (qc > cq[p]) {
-                cq[p] = qc;
-                cid[p] = id;
-            }
-            let sb = p * S;
-            for k in 0..S {
-                let qk = qc + dq[k];
-                if (mask >> k) & 1 != 0 && qk > sq[sb + k] {
-                    sq[sb + k] = qk;
-                    sid[sb + k] = slot;
+        #[cfg(target_arch = "x86_64")]
+        if S == 4 && std::arch::is_x86_feature_detected!("avx2") {
+            let d4: [[f32; 4]; 3] = std::array::from_fn(|e| std::array::from_fn(|k| l.d[e][k % S]));
+            let dq4 = [dq[0], dq[1 % S], dq[2 % S], dq[3 % S]];
+            let e = EdgeRun {
+                ea: l.ea,
+                r: row.r,
+                d: d4,
+                dq: dq4,
+                q: [pq[1], q_row],
+                id,
+                slot,
+            };
+            for (i0, i1) in [(row.lo, a), (b, row.hi + 1)] {
+                if i0 < i1 {
+                    let (p0, p1) = (rowp + i0 as usize, rowp + i1 as usize);
+                    // SAFETY: AVX2 is available (checked just above); the
+                    // slices hold exactly `p1 - p0` pixels (4 samples each).
+                    unsafe {
+                        edge_run4_avx2(
+                            &e,
+                            i0,
+                            &mut cq[p0..p1],
+                            &mut cid[p0..p1],
+                            &mut sq[p0 * S..p1 * S],
+                            &mut sid[p0 * S..p1 * S],
+                        )
+                    };
                 }
             }
+        } else {
+            for i in (row.lo..a).chain(b..=row.hi) {
+                edge_px::<S>(&l, &row.r, i, rowp, q_row, id, slot, cq, cid, sq, sid);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        for i in (row.lo..a).chain(b..=row.hi) {
+            edge_px::<S>(&l, &row.r, i, rowp, q_row, id, slot, cq, cid, sq, sid);
         }
         let (mut a, b) = (a as usize, b as usize);
         #[cfg(target_arch = "x86_64")]
@@ -609,6 +635,116 @@ pub fn cover_tile<const S: usize>(
             });
             *sip = std::array::from_fn(|k| (slot & m[k]) | (oid[k] & !m[k]));
             xl += 1.0;
+        }
+    }
+}
+
+/// Edge pixel `i` of a row (tile offset `rowp`): exact tests of the centre
+/// and every sample, depth tests and stores (portable path).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn edge_px<const S: usize>(
+    l: &Local<S>,
+    r: &[f32; 3],
+    i: i32,
+    rowp: usize,
+    q_row: f32,
+    id: u16,
+    slot: u32,
+    cq: &mut [f32],
+    cid: &mut [u16],
+    sq: &mut [f32],
+    sid: &mut [u32],
+) {
+    let xl = i as f32 + 0.5;
+    let (centre, mask) = l.test(r, xl);
+    let qc = l.pq[1] * xl + q_row;
+    let p = rowp + i as usize;
+    if centre & (qc > cq[p]) {
+        cq[p] = qc;
+        cid[p] = id;
+    }
+    let sb = p * S;
+    for k in 0..S {
+        let qk = qc + l.dq[k];
+        if (mask >> k) & 1 != 0 && qk > sq[sb + k] {
+            sq[sb + k] = qk;
+            sid[sb + k] = slot;
+        }
+    }
+}
+
+/// One triangle's row constants for [`edge_run4_avx2`].
+#[cfg(target_arch = "x86_64")]
+struct EdgeRun {
+    /// Edge x-gradients.
+    ea: [f32; 3],
+    /// Edge values at x = 0 of the row.
+    r: [f32; 3],
+    /// Per-edge sample offsets.
+    d: [[f32; 4]; 3],
+    /// Sample q offsets.
+    dq: [f32; 4],
+    /// The row's q plane `[px, q_row]`.
+    q: [f32; 2],
+    /// Object id.
+    id: u16,
+    /// Shading slot.
+    slot: u32,
+}
+
+/// Edge pixels of a row for 4 samples per pixel, the samples of each pixel
+/// tested as one 4-wide vector: the same operations (no FMA) as
+/// [`edge_px`], so bit-identical. `cq`, `cid` hold the pixels from tile
+/// column `i0` on, `sq`, `sid` their 4 samples each.
+///
+/// # Safety
+/// The CPU must support AVX2; `sq.len() == sid.len() == 4 cq.len()` and
+/// `cid.len() == cq.len()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn edge_run4_avx2(
+    e: &EdgeRun,
+    i0: i32,
+    cq: &mut [f32],
+    cid: &mut [u16],
+    sq: &mut [f32],
+    sid: &mut [u32],
+) {
+    use std::arch::x86_64::*;
+    let n = cq.len();
+    debug_assert!(cid.len() == n && sq.len() == 4 * n && sid.len() == 4 * n);
+    // SAFETY: every access below is within the slices (lengths above).
+    unsafe {
+        let d0 = _mm_loadu_ps(e.d[0].as_ptr());
+        let d1 = _mm_loadu_ps(e.d[1].as_ptr());
+        let d2 = _mm_loadu_ps(e.d[2].as_ptr());
+        let dq = _mm_loadu_ps(e.dq.as_ptr());
+        let zero = _mm_setzero_ps();
+        let slotv = _mm_set1_epi32(e.slot as i32);
+        for c in 0..n {
+            let xl = (i0 + c as i32) as f32 + 0.5;
+            let e0 = e.ea[0] * xl + e.r[0];
+            let e1 = e.ea[1] * xl + e.r[1];
+            let e2 = e.ea[2] * xl + e.r[2];
+            let centre = (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0);
+            let qc = e.q[0] * xl + e.q[1];
+            if centre & (qc > cq[c]) {
+                cq[c] = qc;
+                cid[c] = e.id;
+            }
+            let m0 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e0), d0), zero);
+            let m1 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e1), d1), zero);
+            let m2 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e2), d2), zero);
+            let qk = _mm_add_ps(_mm_set1_ps(qc), dq);
+            let ps = sq.as_mut_ptr().add(4 * c);
+            let pd = sid.as_mut_ptr().add(4 * c) as *mut __m128i;
+            let oq = _mm_loadu_ps(ps);
+            let m = _mm_and_ps(_mm_and_ps(m0, m1), _mm_and_ps(m2, _mm_cmpgt_ps(qk, oq)));
+            _mm_storeu_ps(ps, _mm_blendv_ps(oq, qk, m));
+            let oid = _mm_loadu_si128(pd);
+            _mm_storeu_si128(pd, _mm_blendv_epi8(oid, slotv, _mm_castps_si128(m)));
         }
     }
 }

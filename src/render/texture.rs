@@ -292,22 +292,35 @@ unsafe fn bilerp_gather(
     ty: &[f32; LANES],
 ) -> [f32; LANES] {
     use std::arch::x86_64::*;
-    let base = d.as_ptr() as *const f32;
-    let (mut f0, mut f1) = ([0i32; LANES], [0i32; LANES]);
-    for k in 0..LANES {
-        // f32 index of the pair's first texel (< 2³¹: levels are ≤ 2²⁰ pairs).
-        f0[k] = (i0[k] * 2) as i32;
-        f1[k] = (i1[k] * 2) as i32;
-    }
+    // Each pair is one 64-bit element: 4 gathers of 4 pairs fetch the 32
+    // texels. The indices are reordered (lanes 0 1 4 5 | 2 3 6 7) so that the
+    // in-lane deinterleave below yields the lanes in order.
+    let base = d.as_ptr() as *const i64;
     // SAFETY: the caller guarantees the indices are in `d`, so every gathered
-    // f32 (pair element 0 or 1) is inside the slice.
+    // pair is inside the slice (indices < 2³¹: levels are ≤ 2²⁰ pairs).
     unsafe {
-        let vi0 = _mm256_loadu_si256(f0.as_ptr() as *const __m256i);
-        let vi1 = _mm256_loadu_si256(f1.as_ptr() as *const __m256i);
-        let a = _mm256_i32gather_ps::<4>(base, vi0);
-        let b = _mm256_i32gather_ps::<4>(base.add(1), vi0);
-        let c = _mm256_i32gather_ps::<4>(base, vi1);
-        let e = _mm256_i32gather_ps::<4>(base.add(1), vi1);
+        let order = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
+        let vi0 = _mm256_permutevar8x32_epi32(
+            _mm256_loadu_si256(i0.as_ptr() as *const __m256i),
+            order,
+        );
+        let vi1 = _mm256_permutevar8x32_epi32(
+            _mm256_loadu_si256(i1.as_ptr() as *const __m256i),
+            order,
+        );
+        let g = |v: __m128i| _mm256_castsi256_ps(_mm256_i32gather_epi64::<8>(base, v));
+        let (p0, q0) = (
+            g(_mm256_castsi256_si128(vi0)),
+            g(_mm256_extracti128_si256::<1>(vi0)),
+        );
+        let (p1, q1) = (
+            g(_mm256_castsi256_si128(vi1)),
+            g(_mm256_extracti128_si256::<1>(vi1)),
+        );
+        let a = _mm256_shuffle_ps::<0x88>(p0, q0);
+        let b = _mm256_shuffle_ps::<0xDD>(p0, q0);
+        let c = _mm256_shuffle_ps::<0x88>(p1, q1);
+        let e = _mm256_shuffle_ps::<0xDD>(p1, q1);
         let tx = _mm256_loadu_ps(tx.as_ptr());
         let ty = _mm256_loadu_ps(ty.as_ptr());
         let top = _mm256_add_ps(a, _mm256_mul_ps(_mm256_sub_ps(b, a), tx));
