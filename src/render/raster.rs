@@ -20,7 +20,8 @@
 //!    [`LANES`] at a time with vectorised arithmetic; nothing hidden is shaded.
 //!
 //! With AVX2 (4 samples), the interior coverage loop and the search for the
-//! end of a wholly-owned run run 8 pixels per step with explicit intrinsics
+//! end of a wholly-owned run run 8 pixels per step, and an edge pixel tests
+//! and depth-tests its 4 samples as one vector, with explicit intrinsics
 //! (same operations, bit-identical to the portable code).
 //!
 //! Edge functions are evaluated directly (not incrementally) with
@@ -180,6 +181,8 @@ pub struct TileBuf {
     pub slots: Vec<Slot>,
     /// Background id of the pending clear.
     bg_id: u16,
+    /// The CPU supports AVX2 (detected once by [`TileBuf::new`]).
+    avx2: bool,
     /// A clear is pending: the depth, id and owner buffers still hold the
     /// previous tile (see [`TileBuf::clear`]).
     pending: bool,
@@ -196,6 +199,7 @@ impl TileBuf {
             gray: vec![0.0; TILE * TILE],
             slots: Vec::with_capacity(256),
             bg_id: 0,
+            avx2: super::texture::has_avx2(),
             pending: false,
         }
     }
@@ -498,7 +502,8 @@ pub fn cover_tile<const S: usize>(
     } else {
         buf.flush();
     }
-    let bg_id = buf.bg_id;
+    let (bg_id, avx2) = (buf.bg_id, buf.avx2);
+    let _ = avx2; // used on x86-64 only
     let (txf, tyf) = (tx as f64, ty as f64);
     // Triangles of one surface share a slot (same attribute planes).
     let slot = match buf.slots.iter().rposition(|s| s.surf == t.surf) {
@@ -543,7 +548,7 @@ pub fn cover_tile<const S: usize>(
             l.interior(&row)
         };
         #[cfg(target_arch = "x86_64")]
-        if S == 4 && std::arch::is_x86_feature_detected!("avx2") {
+        if S == 4 && avx2 {
             let d4: [[f32; 4]; 3] = std::array::from_fn(|e| std::array::from_fn(|k| l.d[e][k % S]));
             let dq4 = [dq[0], dq[1 % S], dq[2 % S], dq[3 % S]];
             let e = EdgeRun {
@@ -558,7 +563,7 @@ pub fn cover_tile<const S: usize>(
             for (i0, i1) in [(row.lo, a), (b, row.hi + 1)] {
                 if i0 < i1 {
                     let (p0, p1) = (rowp + i0 as usize, rowp + i1 as usize);
-                    // SAFETY: AVX2 is available (checked just above); the
+                    // SAFETY: AVX2 is available (detected by `TileBuf::new`); the
                     // slices hold exactly `p1 - p0` pixels (4 samples each).
                     unsafe {
                         edge_run4_avx2(
@@ -583,11 +588,11 @@ pub fn cover_tile<const S: usize>(
         }
         let (mut a, b) = (a as usize, b as usize);
         #[cfg(target_arch = "x86_64")]
-        if S == 4 && b - a >= 8 && std::arch::is_x86_feature_detected!("avx2") {
+        if S == 4 && b - a >= 8 && avx2 {
             let n = (b - a) / 8 * 8;
             let (p0, p1) = (rowp + a, rowp + a + n);
             let dq4 = [dq[0], dq[1 % S], dq[2 % S], dq[3 % S]];
-            // SAFETY: AVX2 is available (checked just above); the slices
+            // SAFETY: AVX2 is available (detected by `TileBuf::new`); the slices
             // hold exactly `n` pixels (`4 n` samples: S = 4).
             unsafe {
                 cover_run4_avx2(
@@ -730,10 +735,10 @@ unsafe fn edge_run4_avx2(
             let e2 = e.ea[2] * xl + e.r[2];
             let centre = (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0);
             let qc = e.q[0] * xl + e.q[1];
-            if centre & (qc > cq[c]) {
-                cq[c] = qc;
-                cid[c] = e.id;
-            }
+            // Branch-free (edge pixels are unpredictable).
+            let win = centre & (qc > cq[c]);
+            cq[c] = if win { qc } else { cq[c] };
+            cid[c] = if win { e.id } else { cid[c] };
             let m0 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e0), d0), zero);
             let m1 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e1), d1), zero);
             let m2 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e2), d2), zero);
@@ -935,9 +940,11 @@ fn shade_run(slot: &mut Slot, j: i32, i0: usize, i1: usize, sh: &Shading, out: &
             s[k] = (ps[1] * xl + s_row) * wz;
         }
         let n = tex.sample_lanes(&lv, &u, &v);
-        let m = (i1 - i).min(LANES);
-        for (k, o) in out[i..i + m].iter_mut().enumerate() {
-            *o = s[k] * (1.0 + contrast * n[k]);
+        let g: [f32; LANES] = std::array::from_fn(|k| s[k] * (1.0 + contrast * n[k]));
+        if i + LANES <= i1 {
+            out[i..i + LANES].copy_from_slice(&g);
+        } else {
+            out[i..i1].copy_from_slice(&g[..i1 - i]);
         }
         i += LANES;
     }
@@ -949,6 +956,8 @@ fn shade_run(slot: &mut Slot, j: i32, i0: usize, i1: usize, sh: &Shading, out: &
 #[inline(always)]
 pub fn shade_tile<const S: usize>(tw: usize, th: usize, buf: &mut TileBuf, sh: &Shading) {
     buf.flush();
+    let avx2 = buf.avx2;
+    let _ = avx2; // used on x86-64 only
     let TileBuf {
         sid, gray, slots, ..
     } = buf;
@@ -966,9 +975,9 @@ pub fn shade_tile<const S: usize>(tw: usize, th: usize, buf: &mut TileBuf, sh: &
             if let Some(s0) = uniform(rowp + i) {
                 let mut e = i + 1;
                 #[cfg(target_arch = "x86_64")]
-                if S == 4 && std::arch::is_x86_feature_detected!("avx2") {
+                if S == 4 && avx2 {
                     let row = &sid[rowp * S..(rowp + tw) * S];
-                    // SAFETY: AVX2 is available (checked just above).
+                    // SAFETY: AVX2 is available (detected by `TileBuf::new`).
                     e = unsafe { run_end4_avx2(row, e, s0) };
                 }
                 while e < tw && uniform(rowp + e) == Some(s0) {

@@ -37,6 +37,8 @@ pub struct MipTexture {
     offsets: Vec<usize>,
     /// Highest level index.
     max_level: u32,
+    /// The CPU supports AVX2 (detected once at bake time).
+    avx2: bool,
 }
 
 #[inline]
@@ -134,6 +136,7 @@ impl MipTexture {
             data,
             offsets,
             max_level,
+            avx2: has_avx2(),
         }
     }
 
@@ -226,8 +229,8 @@ impl MipTexture {
             i1[k] = (r1 + x0) & m;
         }
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 is available (checked just above); every index is
+        if self.avx2 {
+            // SAFETY: AVX2 is available (detected at bake time); every index is
             // masked into `d` (`i0[k], i1[k] <= m`, and `d` has `m + 1` pairs).
             return unsafe { bilerp_gather(d, &i0, &i1, &tx, &ty) };
         }
@@ -300,14 +303,10 @@ unsafe fn bilerp_gather(
     // pair is inside the slice (indices < 2³¹: levels are ≤ 2²⁰ pairs).
     unsafe {
         let order = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
-        let vi0 = _mm256_permutevar8x32_epi32(
-            _mm256_loadu_si256(i0.as_ptr() as *const __m256i),
-            order,
-        );
-        let vi1 = _mm256_permutevar8x32_epi32(
-            _mm256_loadu_si256(i1.as_ptr() as *const __m256i),
-            order,
-        );
+        let vi0 =
+            _mm256_permutevar8x32_epi32(_mm256_loadu_si256(i0.as_ptr() as *const __m256i), order);
+        let vi1 =
+            _mm256_permutevar8x32_epi32(_mm256_loadu_si256(i1.as_ptr() as *const __m256i), order);
         let g = |v: __m128i| _mm256_castsi256_ps(_mm256_i32gather_epi64::<8>(base, v));
         let (p0, q0) = (
             g(_mm256_castsi256_si128(vi0)),
@@ -329,6 +328,18 @@ unsafe fn bilerp_gather(
         let mut r = [0f32; LANES];
         _mm256_storeu_ps(r.as_mut_ptr(), out);
         r
+    }
+}
+
+/// Whether the CPU supports AVX2 (false off x86-64).
+pub fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }
 
