@@ -63,7 +63,6 @@ fn warp_impl(src: &GrayImage, cam: &Intrinsics, a: &AffineParams, out: &mut Gray
         let (du, dv) = disp(u, v);
         dmax = dmax.max(du.hypot(dv));
     }
-    let (umax, vmax) = ((w - 1) as f32, (h - 1) as f32);
     // Per pixel step along a row, in pixels: d(du)/du = a2, d(dv)/du = a5 fy/fx.
     let (su, sv) = (p[1] as f32, (p[4] * fy / fx) as f32);
     let data = &src.data;
@@ -72,50 +71,7 @@ fn warp_impl(src: &GrayImage, cam: &Intrinsics, a: &AffineParams, out: &mut Gray
         // Sample position in index coordinates (pixel centre = integer).
         let (bx, by) = (du0 as f32, j as f32 + dv0 as f32);
         let o = &mut out.data[j * w..(j + 1) * w];
-        // Groups of 8 pixels: positions computed lane-wise (vectorised), the
-        // gather done only when all 8 are interior (the common case).
-        const G: usize = 8;
-        let mut i0 = 0;
-        while i0 + G <= w {
-            let mut qx = [0f32; G];
-            let mut qy = [0f32; G];
-            for l in 0..G {
-                let fi = (i0 + l) as f32;
-                qx[l] = fi + bx + su * fi;
-                qy[l] = by + sv * fi;
-            }
-            let inside =
-                (0..G).all(|l| qx[l] >= 0.0 && qy[l] >= 0.0 && qx[l] < umax && qy[l] < vmax);
-            if inside {
-                let mut xi = [0i32; G];
-                let mut yi = [0i32; G];
-                let mut tx = [0f32; G];
-                let mut ty = [0f32; G];
-                for l in 0..G {
-                    // i32 conversions are single instructions; both are ≥ 0 here.
-                    xi[l] = qx[l] as i32;
-                    yi[l] = qy[l] as i32;
-                    tx[l] = qx[l] - xi[l] as f32;
-                    ty[l] = qy[l] - yi[l] as f32;
-                }
-                for l in 0..G {
-                    let k = yi[l] as usize * w + xi[l] as usize;
-                    let (a, b, c, d) = (data[k], data[k + 1], data[k + w], data[k + w + 1]);
-                    let top = a + tx[l] * (b - a);
-                    let bot = c + tx[l] * (d - c);
-                    o[i0 + l] = top + ty[l] * (bot - top);
-                }
-            } else {
-                for l in 0..G {
-                    o[i0 + l] = sample_clamped(data, w, h, qx[l], qy[l]);
-                }
-            }
-            i0 += G;
-        }
-        for (i, oi) in o.iter_mut().enumerate().skip(i0) {
-            let fi = i as f32;
-            *oi = sample_clamped(data, w, h, fi + bx + su * fi, by + sv * fi);
-        }
+        warp_row(o, data, w, h, |fi| (fi + bx + su * fi, by + sv * fi));
     }
     dmax
 }
@@ -177,7 +133,6 @@ fn warp_quadratic_impl(
             dmax = dmax.max((fx * du).hypot(fy * dv));
         }
     }
-    let (umax, vmax) = ((w - 1) as f32, (h - 1) as f32);
     let x0 = (0.5 - cam.cx) / fx;
     let data = &src.data;
     for j in 0..h {
@@ -192,41 +147,59 @@ fn warp_quadratic_impl(
         let t1 = (fy * cd / fx) as f32;
         let by = j as f32 + dv0;
         let o = &mut out.data[j * w..(j + 1) * w];
-        const G: usize = 8;
-        let mut i0 = 0;
-        while i0 + G <= w {
-            let mut qx = [0f32; G];
-            let mut qy = [0f32; G];
-            for l in 0..G {
-                let fi = (i0 + l) as f32;
-                qx[l] = fi + du0 + (s1 + s2 * fi) * fi;
-                qy[l] = by + t1 * fi;
-            }
-            let inside =
-                (0..G).all(|l| qx[l] >= 0.0 && qy[l] >= 0.0 && qx[l] < umax && qy[l] < vmax);
-            if inside {
-                for l in 0..G {
-                    let (xi, yi) = (qx[l] as i32, qy[l] as i32);
-                    let (tx, ty) = (qx[l] - xi as f32, qy[l] - yi as f32);
-                    let k = yi as usize * w + xi as usize;
-                    let (a, b, c, d) = (data[k], data[k + 1], data[k + w], data[k + w + 1]);
-                    let top = a + tx * (b - a);
-                    let bot = c + tx * (d - c);
-                    o[i0 + l] = top + ty * (bot - top);
-                }
-            } else {
-                for l in 0..G {
-                    o[i0 + l] = sample_clamped(data, w, h, qx[l], qy[l]);
-                }
-            }
-            i0 += G;
-        }
-        for (i, oi) in o.iter_mut().enumerate().skip(i0) {
-            let fi = i as f32;
-            *oi = sample_clamped(data, w, h, fi + du0 + (s1 + s2 * fi) * fi, by + t1 * fi);
-        }
+        warp_row(o, data, w, h, |fi| {
+            (fi + du0 + (s1 + s2 * fi) * fi, by + t1 * fi)
+        });
     }
     dmax
+}
+
+/// Fills one output row `o` with bilinear samples of `data` (`w × h`) at the
+/// index positions `pos(column)`, 8 columns at a time: positions are computed
+/// lane-wise, and the unclamped gather is used when all 8 are interior (the
+/// common case); otherwise each sample is clamped to the image.
+#[inline(always)]
+fn warp_row(o: &mut [f32], data: &[f32], w: usize, h: usize, pos: impl Fn(f32) -> (f32, f32)) {
+    let (umax, vmax) = ((w - 1) as f32, (h - 1) as f32);
+    const G: usize = 8;
+    let mut i0 = 0;
+    while i0 + G <= w {
+        let mut qx = [0f32; G];
+        let mut qy = [0f32; G];
+        for l in 0..G {
+            (qx[l], qy[l]) = pos((i0 + l) as f32);
+        }
+        let inside = (0..G).all(|l| qx[l] >= 0.0 && qy[l] >= 0.0 && qx[l] < umax && qy[l] < vmax);
+        if inside {
+            let mut xi = [0i32; G];
+            let mut yi = [0i32; G];
+            let mut tx = [0f32; G];
+            let mut ty = [0f32; G];
+            for l in 0..G {
+                // i32 conversions are single instructions; both are ≥ 0 here.
+                xi[l] = qx[l] as i32;
+                yi[l] = qy[l] as i32;
+                tx[l] = qx[l] - xi[l] as f32;
+                ty[l] = qy[l] - yi[l] as f32;
+            }
+            for l in 0..G {
+                let k = yi[l] as usize * w + xi[l] as usize;
+                let (a, b, c, d) = (data[k], data[k + 1], data[k + w], data[k + w + 1]);
+                let top = a + tx[l] * (b - a);
+                let bot = c + tx[l] * (d - c);
+                o[i0 + l] = top + ty[l] * (bot - top);
+            }
+        } else {
+            for l in 0..G {
+                o[i0 + l] = sample_clamped(data, w, h, qx[l], qy[l]);
+            }
+        }
+        i0 += G;
+    }
+    for (i, oi) in o.iter_mut().enumerate().skip(i0) {
+        let (x, y) = pos(i as f32);
+        *oi = sample_clamped(data, w, h, x, y);
+    }
 }
 
 /// Bilinear sample at index coordinates `(qx, qy)` clamped to the image.
