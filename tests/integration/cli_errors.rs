@@ -274,3 +274,26 @@ fn scenario_docs_cover_every_field() {
     }
     assert!(missing.is_empty(), "undocumented fields: {missing:?}");
 }
+
+/// `dynservo bench --quick` prints a row for every group of cases.
+#[test]
+fn bench_table_has_every_group() {
+    let d = tmpdir("bench");
+    let out = dynservo(&["bench", "--quick"], &d);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8_lossy(&out.stdout);
+    for g in [
+        "| motion |",
+        "| render |",
+        "| detect |",
+        "| robot |",
+        "| scenario |",
+    ] {
+        assert!(s.contains(g), "no {g} row in\n{s}");
+    }
+    assert!(s.contains("320×240") && s.contains("640×480"), "{s}");
+}
