@@ -44,9 +44,6 @@ fn scene_config(with_box: bool, noise: f64) -> SceneConfig {
     let mut c = SceneConfig::default();
     c.moving_box.enabled = with_box;
     c.noise_sigma = noise;
-    if std::env::var("QUAD_NOCLUTTER").is_ok() {
-        c.clutter.count = 0;
-    }
     c
 }
 
@@ -259,9 +256,6 @@ fn rendered_floor_quadratic_model_removes_the_affine_bias() {
     }
     let bias_gap = a4_robust[0] / a4_robust[1];
     eprintln!("error/tolerance worst: LS affine {:.2}, LS quadratic {:.2}, robust affine {:.2}, robust quadratic {:.2}; robust affine/quadratic error ≥ {bias_gap:.1}×", worst[0], worst[1], worst[2], worst[3]);
-    if std::env::var("QUAD_MEASURE").is_ok() {
-        return;
-    }
     // Pinned (measured with clutter, σ = 1, the default dense floor
     // texture): the robust estimators within the issue-3 tolerance (affine
     // 0.43, quadratic 0.49); the single-step plain LS within 1.5× of it
@@ -334,9 +328,6 @@ fn rendered_moving_box_robust_keeps_the_background_plain_ls_does_not() {
             a.a4() - truth.a4(),
             ratio[c]
         );
-    }
-    if std::env::var("QUAD_MEASURE").is_ok() {
-        return;
     }
     assert!(area > 0.06, "box covers {area}");
     assert!(ratio[1] <= 1.0, "robust quadratic lost the background");
