@@ -255,19 +255,17 @@ pub fn classify(t: &Setup, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<bool> {
     Some(full)
 }
 
-/// `floor(x)` for |x| < 2²² (larger values stay far outside any tile).
+/// `floor(x)` of `x` clamped to ±4·10⁶ (larger values stay far outside any
+/// tile; a NaN input becomes a finite value). Inlined into the AVX2 path,
+/// `f32::floor` is one `roundss` (exact, like the magic-number rounding it
+/// replaces: same values for every input up to the sign of zero, which the
+/// callers' integer conversions ignore).
 #[inline(always)]
 fn floorf(x: f32) -> f32 {
-    const MAGIC: f32 = 12_582_912.0; // 1.5 · 2²³
-                                     // Not `clamp`: a NaN input must become a finite value here.
+    // Not `clamp`: a NaN input must become a finite value here.
     #[allow(clippy::manual_clamp)]
     let x = x.max(-4.0e6).min(4.0e6);
-    let r = (x + MAGIC) - MAGIC;
-    if r > x {
-        r - 1.0
-    } else {
-        r
-    }
+    x.floor()
 }
 
 /// `ceil(x)` for |x| < 2²².
