@@ -61,14 +61,7 @@ impl Icm {
             for &k in &self.active {
                 let k = k as usize;
                 let c = (k / w + 1) * pw + k % w + 1;
-                let m = lab[c - pw - 1]
-                    + lab[c - pw]
-                    + lab[c - pw + 1]
-                    + lab[c - 1]
-                    + lab[c + 1]
-                    + lab[c + pw - 1]
-                    + lab[c + pw]
-                    + lab[c + pw + 1];
+                let m = moving_neighbours(lab, c, pw);
                 let new = (du[k] < thr[m as usize]) as u8;
                 changed |= new != lab[c];
                 lab[c] = new;
@@ -115,14 +108,7 @@ impl Icm {
                 let k = k as usize;
                 let (i, j) = (i0 + k % rw, j0 + k / rw);
                 let c = (j + 1) * pw + i + 1;
-                let m = lab[c - pw - 1]
-                    + lab[c - pw]
-                    + lab[c - pw + 1]
-                    + lab[c - 1]
-                    + lab[c + 1]
-                    + lab[c + pw - 1]
-                    + lab[c + pw]
-                    + lab[c + pw + 1];
+                let m = moving_neighbours(lab, c, pw);
                 let new = (du[k] < thr[m as usize]) as u8;
                 changed |= new != lab[c];
                 lab[c] = new;
@@ -159,6 +145,19 @@ impl Icm {
     pub fn size(&self) -> (usize, usize) {
         (self.w, self.h)
     }
+}
+
+/// Moving labels among the 8 neighbours of padded index `c` (row pitch `pw`).
+#[inline(always)]
+fn moving_neighbours(lab: &[u8], c: usize, pw: usize) -> u8 {
+    lab[c - pw - 1]
+        + lab[c - pw]
+        + lab[c - pw + 1]
+        + lab[c - 1]
+        + lab[c + 1]
+        + lab[c + pw - 1]
+        + lab[c + pw]
+        + lab[c + pw + 1]
 }
 
 #[cfg(test)]
