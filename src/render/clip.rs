@@ -81,13 +81,15 @@ pub const MAX_POLY: usize = 8;
 
 /// Clips the polygon `poly[..n]` against the planes selected by `mask`
 /// (Sutherland–Hodgman); returns the new vertex count (0 when culled).
-pub fn clip_polygon(
+/// Each plane adds at most one vertex to a convex polygon; beyond `N`
+/// vertices are dropped.
+pub fn clip_polygon<const N: usize>(
     planes: &[Plane],
     mask: u32,
-    poly: &mut [CamVert; MAX_POLY],
+    poly: &mut [CamVert; N],
     mut n: usize,
 ) -> usize {
-    let mut tmp = [CamVert::default(); MAX_POLY];
+    let mut tmp = [CamVert::default(); N];
     for (i, pl) in planes.iter().enumerate() {
         if mask & (1 << i) == 0 || n == 0 {
             continue;
@@ -99,7 +101,7 @@ pub fn clip_polygon(
             let dc = dist(pl, &cur.p);
             let dp = dist(pl, &prev.p);
             let (cin, pin) = (dc >= 0.0, dp >= 0.0);
-            if cin != pin && m < MAX_POLY {
+            if cin != pin && m < N {
                 // From the inside vertex towards the outside one.
                 let (a, b, da, db) = if pin {
                     (prev, cur, dp, dc)
@@ -109,7 +111,7 @@ pub fn clip_polygon(
                 tmp[m] = CamVert::lerp(&a, &b, da / (da - db));
                 m += 1;
             }
-            if cin && m < MAX_POLY {
+            if cin && m < N {
                 tmp[m] = cur;
                 m += 1;
             }

@@ -3,11 +3,14 @@
 //! Pipeline per frame (no allocation in steady state):
 //! 1. vertices to camera space (static geometry and the moving box at its
 //!    pose), Lambertian shading of the box's vertices with the fixed light;
-//! 2. per triangle: trivial frustum reject, clipping in camera space against
-//!    the near plane and a guard band ([`clip`]), projection with the pinhole
+//! 2. per primitive — a triangle, or a whole convex planar surface (box
+//!    face, cylinder cap, the floor's cover) as one convex polygon
+//!    ([`surface::convex_polygon`]), so that its internal edges are never
+//!    tested: trivial frustum reject, clipping in camera space against the
+//!    near plane and a guard band ([`clip`]), projection with the pinhole
 //!    model `u = fx X/Z + cx`, `v = fy Y/Z + cy` (Eq. 2 in pixels), back-face
 //!    culling, setup;
-//! 3. binning into 32×32 tiles and tiled rasterization ([`raster`]);
+//! 3. binning into 64×64 tiles and tiled rasterization ([`raster`]);
 //! 4. optional seeded sensor noise.
 //!
 //! Anti-aliasing (the estimators differentiate the image, so aliasing is
@@ -36,7 +39,7 @@ use crate::camera::{CameraError, Intrinsics, Pose};
 use crate::scene::rng::{mix, SplitMix64};
 use crate::scene::{Acquisition, MeshData, Scene, TextureSpec, BACKGROUND_ID, MOVING_BOX_ID};
 use clip::{CamVert, Plane, MAX_POLY};
-use raster::{Setup, Shading, TileBuf, FULL_TILE, RGSS4, TILE};
+use raster::{Setup, Shading, TileBuf, FULL_TILE, MAX_EDGES, RGSS4, TILE};
 use std::fmt;
 use texture::{MipTexture, TEXELS_PER_FEATURE};
 
@@ -84,6 +87,22 @@ struct Tri {
     surf: u32,
 }
 
+/// A planar convex polygon of one surface (vertex loop
+/// `poly_verts[v0..v0 + n]`, counter-clockwise seen from its front).
+#[derive(Debug, Clone, Copy)]
+struct Poly {
+    v0: u32,
+    n: u32,
+    tex: u8,
+    contrast: f32,
+    id: u16,
+    surf: u32,
+}
+
+/// Most vertices of a polygon before clipping (each of the five clip
+/// planes may add one).
+const MAX_POLY_VERTS: usize = MAX_EDGES - 5;
+
 /// The moving box's geometry in its local frame.
 #[derive(Debug, Clone, Default)]
 struct BoxGeom {
@@ -105,6 +124,8 @@ pub struct Renderer {
     /// Static vertices: world position and attributes (u, v, shade in `CamVert` fields).
     world: Vec<CamVert>,
     tris: Vec<Tri>,
+    polys: Vec<Poly>,
+    poly_verts: Vec<u32>,
     boxg: BoxGeom,
     light: [f32; 3],
     ambient: f32,
@@ -117,6 +138,7 @@ pub struct Renderer {
     cam: Vec<CamVert>,
     codes: Vec<u32>,
     setups: Vec<Setup>,
+    edges: Vec<[f64; 3]>,
     bin_count: Vec<u32>,
     bin_start: Vec<u32>,
     bin_items: Vec<u32>,
@@ -197,6 +219,8 @@ impl Renderer {
         ];
         let mut world = Vec::new();
         let mut tris = Vec::new();
+        let mut polys = Vec::new();
+        let mut poly_verts = Vec::new();
         let mut boxg = BoxGeom::default();
         let mut next_surf = 0u32;
         for m in scene.triangle_meshes() {
@@ -242,6 +266,8 @@ impl Renderer {
                 &m,
                 &mut world,
                 &mut tris,
+                &mut polys,
+                &mut poly_verts,
                 tex,
                 spec.contrast as f32,
                 light,
@@ -262,16 +288,17 @@ impl Renderer {
             })
             .collect();
         let (surfs, _) = surface::surface_ids(&boxg.pos, &box_attrs, &boxg.tris, next_surf);
-        for (t, &surf) in boxg.tris.iter().zip(&surfs) {
-            tris.push(Tri {
-                v: [t[0] + base, t[1] + base, t[2] + base],
-                tex: 2,
-                contrast,
-                id: MOVING_BOX_ID,
-                surf,
-            });
-        }
-        if tris.is_empty() {
+        push_surfaces(
+            &boxg.pos,
+            &boxg.tris,
+            &surfs,
+            base,
+            (2, contrast, MOVING_BOX_ID),
+            &mut tris,
+            &mut polys,
+            &mut poly_verts,
+        );
+        if tris.is_empty() && polys.is_empty() {
             return Err(RenderError::EmptyScene);
         }
         let (samples, lod_bias) = match scene.acquisition {
@@ -285,8 +312,11 @@ impl Renderer {
             k,
             textures,
             world,
-            setups: Vec::with_capacity(tris.len() * 2),
+            setups: Vec::with_capacity(tris.len() * 2 + polys.len()),
+            edges: Vec::with_capacity(6 * tris.len() + MAX_EDGES * polys.len()),
             tris,
+            polys,
+            poly_verts,
             boxg,
             light,
             ambient,
@@ -386,6 +416,7 @@ impl Renderer {
             *code = clip::outcode(&clip_planes, &v.p) | (clip::outcode(&img_planes, &v.p) << 5);
         }
         self.setups.clear();
+        self.edges.clear();
         let kk = [fx, fy, cx, cy];
         let (wi, hi) = (w as i32, h as i32);
         for t in &self.tris {
@@ -405,6 +436,7 @@ impl Renderer {
                     t.contrast,
                     t.id,
                     t.surf,
+                    &mut self.edges,
                 ) {
                     self.setups.push(s);
                 }
@@ -425,9 +457,42 @@ impl Renderer {
                     t.contrast,
                     t.id,
                     t.surf,
+                    &mut self.edges,
                 ) {
                     self.setups.push(s);
                 }
+            }
+        }
+        for pl in &self.polys {
+            let vs = &self.poly_verts[pl.v0 as usize..(pl.v0 + pl.n) as usize];
+            let (mut all, mut any) = (u32::MAX, 0u32);
+            for &i in vs {
+                all &= self.codes[i as usize];
+                any |= self.codes[i as usize];
+            }
+            if all >> 5 != 0 {
+                continue; // entirely outside one image plane or behind the near plane
+            }
+            let mut poly = [CamVert::default(); MAX_EDGES];
+            for (d, &i) in poly.iter_mut().zip(vs) {
+                *d = self.cam[i as usize];
+            }
+            let mut n = vs.len();
+            if any & 0x1F != 0 {
+                n = clip::clip_polygon(&clip_planes as &[Plane], any & 0x1F, &mut poly, n);
+            }
+            if let Some(s) = raster::setup_poly(
+                &poly[..n],
+                kk,
+                wi,
+                hi,
+                pl.tex,
+                pl.contrast,
+                pl.id,
+                pl.surf,
+                &mut self.edges,
+            ) {
+                self.setups.push(s);
             }
         }
         self.bin();
@@ -479,9 +544,13 @@ impl Renderer {
                 for tx in x0..=x1 {
                     let (px, py) = (tx * TILE, ty * TILE);
                     let (qx, qy) = ((px + TILE).min(w), (py + TILE).min(h));
-                    let Some(full) =
-                        raster::classify(s, px as f64, py as f64, qx as f64, qy as f64)
-                    else {
+                    let Some(full) = raster::classify(
+                        s.edges(&self.edges),
+                        px as f64,
+                        py as f64,
+                        qx as f64,
+                        qy as f64,
+                    ) else {
                         continue;
                     };
                     let t = ty * tiles_x + tx;
@@ -543,16 +612,21 @@ impl Renderer {
                 // each pixel once per triangle that owns one of its samples.
                 for &item in items {
                     let (i, full) = (item & !FULL_TILE, item & FULL_TILE != 0);
-                    raster::cover_tile::<S>(
-                        &self.setups[i as usize],
-                        x0 as i32,
-                        y0 as i32,
-                        tw as i32,
-                        th as i32,
-                        offsets,
-                        full,
-                        &mut self.tile,
-                    );
+                    let t = &self.setups[i as usize];
+                    let e = t.edges(&self.edges);
+                    let (x0, y0, tw, th) = (x0 as i32, y0 as i32, tw as i32, th as i32);
+                    let tile = &mut self.tile;
+                    // Triangles, quads, and polygons padded to 8 or 32 edges.
+                    match t.ne {
+                        3 => raster::cover_tile::<S, 3>(t, e, x0, y0, tw, th, offsets, full, tile),
+                        4 => raster::cover_tile::<S, 4>(t, e, x0, y0, tw, th, offsets, full, tile),
+                        5..=8 => {
+                            raster::cover_tile::<S, 8>(t, e, x0, y0, tw, th, offsets, full, tile)
+                        }
+                        _ => raster::cover_tile::<S, MAX_EDGES>(
+                            t, e, x0, y0, tw, th, offsets, full, tile,
+                        ),
+                    }
                 }
                 raster::shade_tile::<S>(tw, th, &mut self.tile, &sh);
                 for j in 0..th {
@@ -580,6 +654,8 @@ fn push_mesh(
     m: &MeshData,
     world: &mut Vec<CamVert>,
     tris: &mut Vec<Tri>,
+    polys: &mut Vec<Poly>,
+    poly_verts: &mut Vec<u32>,
     tex: u8,
     contrast: f32,
     light: [f32; 3],
@@ -614,16 +690,68 @@ fn push_mesh(
         triangles = &c[..];
         surfs.truncate(2);
     }
-    for (t, &surf) in triangles.iter().zip(&surfs) {
+    push_surfaces(
+        &m.positions,
+        triangles,
+        &surfs,
+        base,
+        (tex, contrast, m.object_id),
+        tris,
+        polys,
+        poly_verts,
+    );
+    next
+}
+
+/// Appends a mesh's triangles (vertex indices offset by `base`) grouped by
+/// surface: a surface whose triangles tile a convex polygon becomes one
+/// [`Poly`], the others stay triangles. `mat` is (texture, contrast, object id).
+#[allow(clippy::too_many_arguments)]
+fn push_surfaces(
+    pos: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    surfs: &[u32],
+    base: u32,
+    mat: (u8, f32, u16),
+    tris: &mut Vec<Tri>,
+    polys: &mut Vec<Poly>,
+    poly_verts: &mut Vec<u32>,
+) {
+    let (tex, contrast, id) = mat;
+    let mut done = vec![false; triangles.len()];
+    for k in 0..triangles.len() {
+        if done[k] {
+            continue;
+        }
+        let members: Vec<usize> = (k..triangles.len())
+            .filter(|&i| !done[i] && surfs[i] == surfs[k])
+            .collect();
+        let group: Vec<[u32; 3]> = members.iter().map(|&i| triangles[i]).collect();
+        if let Some(lp) = surface::convex_polygon(pos, &group, MAX_POLY_VERTS) {
+            polys.push(Poly {
+                v0: poly_verts.len() as u32,
+                n: lp.len() as u32,
+                tex,
+                contrast,
+                id,
+                surf: surfs[k],
+            });
+            poly_verts.extend(lp.iter().map(|&i| i + base));
+            for &i in &members {
+                done[i] = true;
+            }
+            continue;
+        }
+        done[k] = true;
+        let t = triangles[k];
         tris.push(Tri {
             v: [t[0] + base, t[1] + base, t[2] + base],
             tex,
             contrast,
-            id: m.object_id,
-            surf,
+            id,
+            surf: surfs[k],
         });
     }
-    next
 }
 
 /// Renders one frame of `scene` as 8-bit gray (row-major, `k.width × k.height`):

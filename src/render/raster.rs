@@ -1,4 +1,12 @@
-//! Triangle setup and tiled, deferred rasterization with multisampled coverage.
+//! Triangle and convex-polygon setup and tiled, deferred rasterization with
+//! multisampled coverage.
+//!
+//! A primitive is a convex polygon of 3 to [`MAX_EDGES`] edges (a triangle,
+//! or a whole planar surface such as a box face or a cylinder cap); the
+//! coverage code is generic over the edge count (3, 4, 8 or [`MAX_EDGES`],
+//! unused edges padded with edges that every point passes), so a triangle
+//! pays for three edge tests and a 16-gon cap for sixteen instead of the
+//! 3 × 14 of its fan. In the text below "triangle" means any primitive.
 //!
 //! The image is processed in [`TILE`]×[`TILE`] tiles whose sample buffers stay
 //! in cache, in two passes per tile:
@@ -33,7 +41,7 @@ use super::clip::CamVert;
 use super::texture::{fast_log2, Levels, MipTexture, LANES};
 
 /// Tile side in pixels.
-pub const TILE: usize = 32;
+pub const TILE: usize = 64;
 
 /// Rotated-grid 4× sample offsets from the pixel centre.
 pub const RGSS4: [[f32; 2]; 4] = [
@@ -43,13 +51,19 @@ pub const RGSS4: [[f32; 2]; 4] = [
     [-0.375, 0.125],
 ];
 
-/// A projected triangle ready for rasterization.
+/// Most edges of a rasterized convex polygon.
+pub const MAX_EDGES: usize = 32;
+
+/// A projected triangle or convex polygon ready for rasterization.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Setup {
     /// Pixel bounding box `[x0, y0, x1, y1)` clipped to the image.
     pub bbox: [i32; 4],
-    /// Edge functions `a x + b y + c` (continuous pixel coordinates), ≥ 0 inside.
-    pub edge: [[f64; 3]; 3],
+    /// First of its edge functions in the frame's edge list (see
+    /// [`Setup::edges`]).
+    pub e0: u32,
+    /// Number of edges (3 for a triangle, at most [`MAX_EDGES`]).
+    pub ne: u8,
     /// Attribute planes `p0 + px x + py y` for q = 1/z, u q, v q, s q.
     pub plane: [[f64; 3]; 4],
     /// Texture index.
@@ -62,7 +76,17 @@ pub struct Setup {
     pub surf: u32,
 }
 
-/// Projects a camera-space triangle and builds its setup; `None` when it is
+impl Setup {
+    /// Its edge functions `a x + b y + c` (continuous pixel coordinates, ≥ 0
+    /// inside) in the frame's edge list `all`.
+    #[inline(always)]
+    pub fn edges<'a>(&self, all: &'a [[f64; 3]]) -> &'a [[f64; 3]] {
+        &all[self.e0 as usize..self.e0 as usize + self.ne as usize]
+    }
+}
+
+/// Projects a camera-space triangle and builds its setup, appending its 3
+/// edge functions to `edges`; `None` (and nothing appended) when it is
 /// back-facing, degenerate or off-screen.
 #[allow(clippy::too_many_arguments)]
 pub fn setup(
@@ -74,6 +98,7 @@ pub fn setup(
     contrast: f32,
     id: u16,
     surf: u32,
+    edges: &mut Vec<[f64; 3]>,
 ) -> Option<Setup> {
     let [fx, fy, cx, cy] = k;
     let mut x = [0f32; 3];
@@ -111,12 +136,11 @@ pub fn setup(
     if bx0 >= bx1 || by0 >= by1 {
         return None;
     }
-    let mut edge = [[0f64; 3]; 3];
+    let e0 = edges.len() as u32;
     for e in 0..3 {
         let a = order[e];
         let b = order[(e + 1) % 3];
-        let (xa, ya, xb, yb) = (x[a] as f64, y[a] as f64, x[b] as f64, y[b] as f64);
-        edge[e] = [ya - yb, xb - xa, xa * yb - xb * ya];
+        edges.push(edge_fn(x[a], y[a], x[b], y[b]));
     }
     let mut plane = [[0f64; 3]; 4];
     for (p, f) in plane.iter_mut().zip(at.iter()) {
@@ -129,7 +153,132 @@ pub fn setup(
     let _ = area;
     Some(Setup {
         bbox: [bx0, by0, bx1, by1],
-        edge,
+        e0,
+        ne: 3,
+        plane,
+        tex,
+        contrast,
+        id,
+        surf,
+    })
+}
+
+/// The edge function of the directed edge `a → b`, sign-symmetric: the
+/// edge `b → a` (a neighbour's side of a shared edge) gives exactly the
+/// negated function.
+#[inline(always)]
+fn edge_fn(xa: f32, ya: f32, xb: f32, yb: f32) -> [f64; 3] {
+    let (xa, ya, xb, yb) = (xa as f64, ya as f64, xb as f64, yb as f64);
+    [ya - yb, xb - xa, xa * yb - xb * ya]
+}
+
+/// Projects a planar convex camera-space polygon `v` (counter-clockwise
+/// seen from its front, at most [`MAX_EDGES`] vertices, attributes affine
+/// over it) and builds its setup, appending its edge functions to `edges`;
+/// `None` (and nothing appended) when it is back-facing, degenerate or
+/// off-screen. Projected vertices closer than 10⁻³ pixel to the previous
+/// one are merged, so that no edge is too short to have a direction.
+#[allow(clippy::too_many_arguments)]
+pub fn setup_poly(
+    v: &[CamVert],
+    k: [f32; 4],
+    w: i32,
+    h: i32,
+    tex: u8,
+    contrast: f32,
+    id: u16,
+    surf: u32,
+    edges: &mut Vec<[f64; 3]>,
+) -> Option<Setup> {
+    let [fx, fy, cx, cy] = k;
+    let mut x = [0f32; MAX_EDGES];
+    let mut y = [0f32; MAX_EDGES];
+    let mut idx = [0usize; MAX_EDGES];
+    let mut n = 0;
+    for (i, vi) in v.iter().enumerate().take(MAX_EDGES) {
+        let q = 1.0 / vi.p[2];
+        let (xi, yi) = (fx * vi.p[0] * q + cx, fy * vi.p[1] * q + cy);
+        if n > 0 && (xi - x[n - 1]).abs() < 1e-3 && (yi - y[n - 1]).abs() < 1e-3 {
+            continue;
+        }
+        (x[n], y[n], idx[n]) = (xi, yi, i);
+        n += 1;
+    }
+    while n > 1 && (x[n - 1] - x[0]).abs() < 1e-3 && (y[n - 1] - y[0]).abs() < 1e-3 {
+        n -= 1;
+    }
+    if n < 3 {
+        return None;
+    }
+    let (x, y, idx) = (&x[..n], &y[..n], &idx[..n]);
+    // Shoelace area (front faces are negative in the y-down image).
+    let mut area = 0f64;
+    for i in 0..n {
+        let j = (i + 1) % n;
+        area += x[i] as f64 * y[j] as f64 - x[j] as f64 * y[i] as f64;
+    }
+    if area.is_nan() || area >= -1e-9 {
+        return None;
+    }
+    let bx0 = (x.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
+    let by0 = (y.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
+    let bx1 = (x.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(w);
+    let by1 = (y.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(h);
+    if bx0 >= bx1 || by0 >= by1 {
+        return None;
+    }
+    // Attribute planes through a well-spread vertex triple: vertex 0, the
+    // farthest from it, and the farthest from their line.
+    let d2 = |i: usize| {
+        let (dx, dy) = (x[i] as f64 - x[0] as f64, y[i] as f64 - y[0] as f64);
+        dx * dx + dy * dy
+    };
+    let i1 = (1..n).max_by(|&a, &b| d2(a).total_cmp(&d2(b)))?;
+    let tri2 = |i: usize| {
+        ((x[i1] as f64 - x[0] as f64) * (y[i] as f64 - y[0] as f64)
+            - (x[i] as f64 - x[0] as f64) * (y[i1] as f64 - y[0] as f64))
+            .abs()
+    };
+    let i2 = (1..n).max_by(|&a, &b| tri2(a).total_cmp(&tri2(b)))?;
+    let tri = [0, i1, i2];
+    let (x0, y0, x1, y1, x2, y2) = (
+        x[0] as f64,
+        y[0] as f64,
+        x[i1] as f64,
+        y[i1] as f64,
+        x[i2] as f64,
+        y[i2] as f64,
+    );
+    let s = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
+    if s.abs() < 1e-9 {
+        return None;
+    }
+    let mut plane = [[0f64; 3]; 4];
+    for (a, p) in plane.iter_mut().enumerate() {
+        let f = tri.map(|t| {
+            let c = &v[idx[t]];
+            let q = 1.0 / c.p[2];
+            (match a {
+                0 => q,
+                1 => c.u * q,
+                2 => c.v * q,
+                _ => c.s * q,
+            }) as f64
+        });
+        let px = ((f[1] - f[0]) * (y2 - y0) - (f[2] - f[0]) * (y1 - y0)) / s;
+        let py = ((f[2] - f[0]) * (x1 - x0) - (f[1] - f[0]) * (x2 - x0)) / s;
+        *p = [f[0] - px * x0 - py * y0, px, py];
+    }
+    // Reversed traversal: positive orientation (≥ 0 inside), as for triangles.
+    let e0 = edges.len() as u32;
+    for i in 0..n {
+        let j = (i + n - 1) % n;
+        edges.push(edge_fn(x[i], y[i], x[j], y[j]));
+    }
+    Some(Setup {
+        bbox: [bx0, by0, bx1, by1],
+        e0,
+        ne: n as u8,
         plane,
         tex,
         contrast,
@@ -242,9 +391,9 @@ pub struct Shading<'a> {
 /// inside the rectangle, so with a margin of 1/8 pixel times the edge's
 /// gradient, far above the rounding of the tile-local edge functions),
 /// `Some(false)` otherwise.
-pub fn classify(t: &Setup, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<bool> {
+pub fn classify(edges: &[[f64; 3]], x0: f64, y0: f64, x1: f64, y1: f64) -> Option<bool> {
     let mut full = true;
-    for [a, b, c] in t.edge {
+    for &[a, b, c] in edges {
         let (xmax, xmin) = if a >= 0.0 { (x1, x0) } else { (x0, x1) };
         let (ymax, ymin) = if b >= 0.0 { (y1, y0) } else { (y0, y1) };
         if a * xmax + b * ymax + c < 0.0 {
@@ -274,14 +423,15 @@ fn ceilf(x: f32) -> f32 {
     -floorf(-x)
 }
 
-/// One triangle's tile-local edge functions and sample offsets.
-struct Local<const S: usize> {
-    ea: [f32; 3],
-    inv_ea: [f32; 3],
-    eb: [f32; 3],
-    ec: [f32; 3],
-    margin: [f32; 3],
-    d: [[f32; S]; 3],
+/// One triangle's or polygon's tile-local edge functions (`E` of them:
+/// unused ones are always-inside padding) and sample offsets.
+struct Local<const S: usize, const E: usize> {
+    ea: [f32; E],
+    inv_ea: [f32; E],
+    eb: [f32; E],
+    ec: [f32; E],
+    margin: [f32; E],
+    d: [[f32; S]; E],
     pq: [f32; 3],
     dq: [f32; S],
     x_lo: i32,
@@ -291,10 +441,10 @@ struct Local<const S: usize> {
 }
 
 /// The part of a row a triangle may touch.
-struct Row {
+struct Row<const E: usize> {
     lo: i32,
     hi: i32,
-    r: [f32; 3],
+    r: [f32; E],
     yl: f32,
 }
 
@@ -309,20 +459,29 @@ fn local_plane(p: &[f64; 3], txf: f64, tyf: f64) -> [f32; 3] {
 }
 
 #[allow(clippy::needless_range_loop)]
-impl<const S: usize> Local<S> {
-    #[allow(clippy::needless_range_loop)]
+impl<const S: usize, const E: usize> Local<S, E> {
+    #[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
     #[inline(always)]
-    fn new(t: &Setup, tx: i32, ty: i32, tw: i32, th: i32, offsets: &[[f32; 2]; S]) -> Self {
+    fn new(
+        t: &Setup,
+        edges: &[[f64; 3]],
+        tx: i32,
+        ty: i32,
+        tw: i32,
+        th: i32,
+        offsets: &[[f32; 2]; S],
+    ) -> Self {
         let (txf, tyf) = (tx as f64, ty as f64);
         // Tile-local edge functions (sign-symmetric: shared edges stay exact).
-        let mut ea = [0f32; 3];
-        let mut inv_ea = [0f32; 3];
-        let mut eb = [0f32; 3];
-        let mut ec = [0f32; 3];
-        let mut margin = [0f32; 3];
-        let mut d = [[0f32; S]; 3];
-        for e in 0..3 {
-            let [a, b, c] = t.edge[e];
+        // Padding edges: a = b = 0 and a huge c, inside everywhere.
+        let mut ea = [0f32; E];
+        let mut inv_ea = [0f32; E];
+        let mut eb = [0f32; E];
+        let mut ec = [1e30f32; E];
+        let mut margin = [0f32; E];
+        let mut d = [[0f32; S]; E];
+        debug_assert!(edges.len() <= E);
+        for (e, &[a, b, c]) in edges.iter().enumerate().take(E) {
             ea[e] = a as f32;
             inv_ea[e] = if ea[e] != 0.0 { 1.0 / ea[e] } else { 0.0 };
             eb[e] = b as f32;
@@ -354,9 +513,9 @@ impl<const S: usize> Local<S> {
     }
 
     #[inline(always)]
-    fn row_r(&self, yl: f32) -> [f32; 3] {
+    fn row_r(&self, yl: f32) -> [f32; E] {
         let (eb, ec) = (&self.eb, &self.ec);
-        [eb[0] * yl + ec[0], eb[1] * yl + ec[1], eb[2] * yl + ec[2]]
+        std::array::from_fn(|e| eb[e] * yl + ec[e])
     }
 
     /// Conservative span of pixel centres of row `j` where any sample may be
@@ -364,12 +523,12 @@ impl<const S: usize> Local<S> {
     /// exceeds the f32 rounding of both this estimate and the exact tests by
     /// orders of magnitude for tile-local coordinates.
     #[inline(always)]
-    fn row(&self, j: i32) -> Option<Row> {
+    fn row(&self, j: i32) -> Option<Row<E>> {
         let yl = j as f32 + 0.5;
         let r = self.row_r(yl);
         let mut lo = self.x_lo as f32;
         let mut hi = self.x_hi as f32 - 1.0;
-        for e in 0..3 {
+        for e in 0..E {
             let lim = -self.margin[e] - 1e-3 - r[e];
             let x = lim * self.inv_ea[e] - 0.5;
             let slack = SPAN_SLACK + 1e-5 * x.abs();
@@ -394,7 +553,7 @@ impl<const S: usize> Local<S> {
 
     /// The whole row `j` (the triangle covers the tile).
     #[inline(always)]
-    fn full_row(&self, j: i32) -> Row {
+    fn full_row(&self, j: i32) -> Row<E> {
         let yl = j as f32 + 0.5;
         Row {
             lo: self.x_lo,
@@ -406,16 +565,15 @@ impl<const S: usize> Local<S> {
 
     /// Exact tests at pixel centre `xl` of a row: (centre inside, sample mask).
     #[inline(always)]
-    fn test(&self, r: &[f32; 3], xl: f32) -> (bool, u32) {
-        let e0 = self.ea[0] * xl + r[0];
-        let e1 = self.ea[1] * xl + r[1];
-        let e2 = self.ea[2] * xl + r[2];
-        let centre = (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0);
+    fn test(&self, r: &[f32; E], xl: f32) -> (bool, u32) {
+        let ev: [f32; E] = std::array::from_fn(|e| self.ea[e] * xl + r[e]);
+        let centre = ev.iter().fold(true, |acc, &v| acc & (v >= 0.0));
         let mut mask = 0u32;
         for k in 0..S {
-            let pass = (e0 + self.d[0][k] >= 0.0)
-                & (e1 + self.d[1][k] >= 0.0)
-                & (e2 + self.d[2][k] >= 0.0);
+            let mut pass = true;
+            for e in 0..E {
+                pass &= ev[e] + self.d[e][k] >= 0.0;
+            }
             mask |= (pass as u32) << k;
         }
         (centre, mask)
@@ -423,15 +581,16 @@ impl<const S: usize> Local<S> {
 
     /// Whether the centre and every sample of pixel `i` are inside (exact tests).
     #[inline(always)]
-    fn full(&self, r: &[f32; 3], i: i32) -> bool {
+    fn full(&self, r: &[f32; E], i: i32) -> bool {
         // Rounding is monotone, so `min_k fl(e + d[k]) = fl(e + min_k d[k])`
         // and `min_k d[k] = −margin ≤ 0` also covers the centre: the same
         // answer as `test` with all bits set.
         let xl = i as f32 + 0.5;
-        let e0 = self.ea[0] * xl + r[0];
-        let e1 = self.ea[1] * xl + r[1];
-        let e2 = self.ea[2] * xl + r[2];
-        (e0 - self.margin[0] >= 0.0) & (e1 - self.margin[1] >= 0.0) & (e2 - self.margin[2] >= 0.0)
+        let mut ok = true;
+        for e in 0..E {
+            ok &= self.ea[e] * xl + r[e] - self.margin[e] >= 0.0;
+        }
+        ok
     }
 
     /// The pixels `[a, b)` of the span `row` whose centre and samples are all
@@ -439,10 +598,10 @@ impl<const S: usize> Local<S> {
     /// ends (and shrunk until they pass); the tests are monotone along a row
     /// (`a x + r` rounds monotonically in `x`), so the whole range passes them.
     #[inline(always)]
-    fn interior(&self, row: &Row) -> (i32, i32) {
+    fn interior(&self, row: &Row<E>) -> (i32, i32) {
         let mut a = row.lo as f32;
         let mut b = row.hi as f32;
-        for e in 0..3 {
+        for e in 0..E {
             let lim = self.margin[e] - row.r[e];
             let x = lim * self.inv_ea[e] - 0.5;
             if self.ea[e] > 0.0 {
@@ -481,8 +640,9 @@ impl<const S: usize> Local<S> {
 /// says the triangle covers the whole tile.
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 #[inline(always)]
-pub fn cover_tile<const S: usize>(
+pub fn cover_tile<const S: usize, const E: usize>(
     t: &Setup,
+    edges: &[[f64; 3]],
     tx: i32,
     ty: i32,
     tw: i32,
@@ -491,7 +651,7 @@ pub fn cover_tile<const S: usize>(
     full: bool,
     buf: &mut TileBuf,
 ) {
-    let l = Local::<S>::new(t, tx, ty, tw, th, offsets);
+    let l = Local::<S, E>::new(t, edges, tx, ty, tw, th, offsets);
     // The first triangle of a tile that it covers wholly compares against
     // the cleared values instead of reading them (it writes every pixel).
     let store = buf.pending && full;
@@ -547,7 +707,7 @@ pub fn cover_tile<const S: usize>(
         };
         #[cfg(target_arch = "x86_64")]
         if S == 4 && avx2 {
-            let d4: [[f32; 4]; 3] = std::array::from_fn(|e| std::array::from_fn(|k| l.d[e][k % S]));
+            let d4: [[f32; 4]; E] = std::array::from_fn(|e| std::array::from_fn(|k| l.d[e][k % S]));
             let dq4 = [dq[0], dq[1 % S], dq[2 % S], dq[3 % S]];
             let e = EdgeRun {
                 ea: l.ea,
@@ -577,12 +737,12 @@ pub fn cover_tile<const S: usize>(
             }
         } else {
             for i in (row.lo..a).chain(b..=row.hi) {
-                edge_px::<S>(&l, &row.r, i, rowp, q_row, id, slot, cq, cid, sq, sid);
+                edge_px::<S, E>(&l, &row.r, i, rowp, q_row, id, slot, cq, cid, sq, sid);
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
         for i in (row.lo..a).chain(b..=row.hi) {
-            edge_px::<S>(&l, &row.r, i, rowp, q_row, id, slot, cq, cid, sq, sid);
+            edge_px::<S, E>(&l, &row.r, i, rowp, q_row, id, slot, cq, cid, sq, sid);
         }
         let (mut a, b) = (a as usize, b as usize);
         #[cfg(target_arch = "x86_64")]
@@ -646,9 +806,9 @@ pub fn cover_tile<const S: usize>(
 /// and every sample, depth tests and stores (portable path).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn edge_px<const S: usize>(
-    l: &Local<S>,
-    r: &[f32; 3],
+fn edge_px<const S: usize, const E: usize>(
+    l: &Local<S, E>,
+    r: &[f32; E],
     i: i32,
     rowp: usize,
     q_row: f32,
@@ -677,15 +837,15 @@ fn edge_px<const S: usize>(
     }
 }
 
-/// One triangle's row constants for [`edge_run4_avx2`].
+/// One triangle's (polygon's) row constants for [`edge_run4_avx2`].
 #[cfg(target_arch = "x86_64")]
-struct EdgeRun {
+struct EdgeRun<const E: usize> {
     /// Edge x-gradients.
-    ea: [f32; 3],
+    ea: [f32; E],
     /// Edge values at x = 0 of the row.
-    r: [f32; 3],
+    r: [f32; E],
     /// Per-edge sample offsets.
-    d: [[f32; 4]; 3],
+    d: [[f32; 4]; E],
     /// Sample q offsets.
     dq: [f32; 4],
     /// The row's q plane `[px, q_row]`.
@@ -707,8 +867,8 @@ struct EdgeRun {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn edge_run4_avx2(
-    e: &EdgeRun,
+unsafe fn edge_run4_avx2<const E: usize>(
+    e: &EdgeRun<E>,
     i0: i32,
     cq: &mut [f32],
     cid: &mut [u16],
@@ -720,31 +880,29 @@ unsafe fn edge_run4_avx2(
     debug_assert!(cid.len() == n && sq.len() == 4 * n && sid.len() == 4 * n);
     // SAFETY: every access below is within the slices (lengths above).
     unsafe {
-        let d0 = _mm_loadu_ps(e.d[0].as_ptr());
-        let d1 = _mm_loadu_ps(e.d[1].as_ptr());
-        let d2 = _mm_loadu_ps(e.d[2].as_ptr());
         let dq = _mm_loadu_ps(e.dq.as_ptr());
         let zero = _mm_setzero_ps();
         let slotv = _mm_set1_epi32(e.slot as i32);
         for c in 0..n {
             let xl = (i0 + c as i32) as f32 + 0.5;
-            let e0 = e.ea[0] * xl + e.r[0];
-            let e1 = e.ea[1] * xl + e.r[1];
-            let e2 = e.ea[2] * xl + e.r[2];
-            let centre = (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0);
+            let ev: [f32; E] = std::array::from_fn(|k| e.ea[k] * xl + e.r[k]);
+            let centre = ev.iter().fold(true, |acc, &v| acc & (v >= 0.0));
             let qc = e.q[0] * xl + e.q[1];
             // Branch-free (edge pixels are unpredictable).
             let win = centre & (qc > cq[c]);
             cq[c] = if win { qc } else { cq[c] };
             cid[c] = if win { e.id } else { cid[c] };
-            let m0 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e0), d0), zero);
-            let m1 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e1), d1), zero);
-            let m2 = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(e2), d2), zero);
+            let mut inside = _mm_castsi128_ps(_mm_set1_epi32(-1));
+            for (evk, dk) in ev.iter().zip(&e.d) {
+                let dk = _mm_loadu_ps(dk.as_ptr());
+                let mk = _mm_cmpge_ps(_mm_add_ps(_mm_set1_ps(*evk), dk), zero);
+                inside = _mm_and_ps(inside, mk);
+            }
             let qk = _mm_add_ps(_mm_set1_ps(qc), dq);
             let ps = sq.as_mut_ptr().add(4 * c);
             let pd = sid.as_mut_ptr().add(4 * c) as *mut __m128i;
             let oq = _mm_loadu_ps(ps);
-            let m = _mm_and_ps(_mm_and_ps(m0, m1), _mm_and_ps(m2, _mm_cmpgt_ps(qk, oq)));
+            let m = _mm_and_ps(inside, _mm_cmpgt_ps(qk, oq));
             _mm_storeu_ps(ps, _mm_blendv_ps(oq, qk, m));
             let oid = _mm_loadu_si128(pd);
             _mm_storeu_si128(pd, _mm_blendv_epi8(oid, slotv, _mm_castps_si128(m)));

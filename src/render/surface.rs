@@ -159,6 +159,107 @@ pub fn rectangle_cover(pos: &[[f32; 3]], tris: &[[u32; 3]]) -> Option<[[u32; 3];
     Some([[a, b, c], [a, c, d]])
 }
 
+/// When the triangles `tris` (of one surface: coplanar, attributes affine)
+/// exactly tile a convex polygon of at most `max_vertices` boundary
+/// vertices — a cylinder cap's fan, a box face's two triangles, the floor's
+/// cover — returns the polygon's boundary loop in the triangles' winding
+/// order. Rasterizing it as one convex polygon gives the same coverage
+/// (its boundary edges are the triangles' boundary edges) without the
+/// internal edges, whose pixels the triangles would each test.
+pub fn convex_polygon(
+    pos: &[[f32; 3]],
+    tris: &[[u32; 3]],
+    max_vertices: usize,
+) -> Option<Vec<u32>> {
+    if tris.len() < 2 {
+        return None;
+    }
+    let p = |i: u32| pos.get(i as usize).map(|v| v.map(|c| c as f64));
+    // Directed edges; the boundary is those whose reverse is absent.
+    let mut directed: Vec<(u32, u32)> = Vec::with_capacity(3 * tris.len());
+    for t in tris {
+        for k in 0..3 {
+            directed.push((t[k], t[(k + 1) % 3]));
+        }
+    }
+    let boundary: Vec<(u32, u32)> = directed
+        .iter()
+        .copied()
+        .filter(|&(a, b)| !directed.contains(&(b, a)))
+        .collect();
+    if boundary.len() < 3 || boundary.len() > max_vertices {
+        return None;
+    }
+    // One closed loop through every boundary edge.
+    let mut lp = vec![boundary[0].0];
+    let mut cur = boundary[0].1;
+    while cur != lp[0] {
+        if lp.len() > boundary.len() {
+            return None;
+        }
+        let mut next = boundary.iter().filter(|e| e.0 == cur);
+        let (Some(&(_, b)), None) = (next.next(), next.next()) else {
+            return None;
+        };
+        lp.push(cur);
+        cur = b;
+    }
+    if lp.len() != boundary.len() {
+        return None;
+    }
+    // Plane normal from the triangles (area-weighted), all the same winding.
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let mut nrm = [0.0; 3];
+    let mut crosses = Vec::with_capacity(tris.len());
+    for t in tris {
+        let [a, b, c] = [p(t[0])?, p(t[1])?, p(t[2])?];
+        let n = cross(sub(b, a), sub(c, a));
+        crosses.push(n);
+        nrm = [nrm[0] + n[0], nrm[1] + n[1], nrm[2] + n[2]];
+    }
+    let len = dot(nrm, nrm).sqrt();
+    // (`is_nan` too: a NaN length fails the test.)
+    if len.is_nan() || len <= 1e-12 {
+        return None;
+    }
+    let nrm = nrm.map(|v| v / len);
+    // Twice the triangles' total area, each counted positive along the normal.
+    let mut tri_area = 0.0;
+    for n in &crosses {
+        let a = dot(*n, nrm);
+        if a <= 0.0 {
+            return None;
+        }
+        tri_area += a;
+    }
+    // The loop turns the same way at every vertex (convex) and encloses
+    // the same area (the triangles tile it, no overlap).
+    let m = lp.len();
+    let v: Vec<[f64; 3]> = lp.iter().map(|&i| p(i)).collect::<Option<_>>()?;
+    for k in 0..m {
+        let (a, b, c) = (v[k], v[(k + 1) % m], v[(k + 2) % m]);
+        if dot(cross(sub(b, a), sub(c, b)), nrm) < -1e-12 * tri_area {
+            return None;
+        }
+    }
+    let mut loop_area = 0.0;
+    for k in 1..m - 1 {
+        loop_area += dot(cross(sub(v[k], v[0]), sub(v[k + 1], v[0])), nrm);
+    }
+    let mismatch = (loop_area - tri_area).abs();
+    if mismatch.is_nan() || mismatch > 1e-6 * tri_area {
+        return None;
+    }
+    Some(lp)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -183,6 +284,53 @@ mod tests {
         let (ids, _) = surface_ids(&pos, &attrs2, &[[0, 1, 2], [0, 2, 3], [0, 1, 4]], 0);
         assert_ne!(ids[0], ids[1]);
         assert_ne!(ids[0], ids[2]);
+    }
+
+    #[test]
+    fn a_convex_fan_becomes_its_boundary_loop_and_other_shapes_do_not() {
+        // A hexagon fan around a centre vertex (index 6), counter-clockwise.
+        let mut pos: Vec<[f32; 3]> = (0..6)
+            .map(|k| {
+                let a = std::f32::consts::TAU * k as f32 / 6.0;
+                [a.cos(), a.sin(), 0.25]
+            })
+            .collect();
+        pos.push([0.0, 0.0, 0.25]);
+        let fan: Vec<[u32; 3]> = (0..6).map(|k| [6, k, (k + 1) % 6]).collect();
+        assert_eq!(convex_polygon(&pos, &fan, 27), Some(vec![0, 1, 2, 3, 4, 5]));
+        assert_eq!(convex_polygon(&pos, &fan, 5), None, "too many vertices");
+        // A missing triangle leaves a non-convex (notched) outline.
+        assert_eq!(convex_polygon(&pos, &fan[..5], 27), None);
+        // A flipped triangle, a single triangle: no polygon.
+        let mut flipped = fan.clone();
+        flipped[2] = [6, 3, 2];
+        assert_eq!(convex_polygon(&pos, &flipped, 27), None);
+        assert_eq!(convex_polygon(&pos, &fan[..1], 27), None);
+        // An L-shaped union of three unit squares is not convex.
+        let l: Vec<[f32; 3]> = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [2.0, 0.0],
+            [0.0, 1.0],
+            [1.0, 1.0],
+            [2.0, 1.0],
+            [0.0, 2.0],
+            [1.0, 2.0],
+        ]
+        .iter()
+        .map(|p| [p[0], p[1], 0.0])
+        .collect();
+        let lt = [
+            [0, 1, 4],
+            [0, 4, 3],
+            [1, 2, 5],
+            [1, 5, 4],
+            [3, 4, 7],
+            [3, 7, 6],
+        ];
+        assert_eq!(convex_polygon(&l, &lt, 27), None);
+        // Two squares side by side: a convex rectangle (collinear boundary vertices kept).
+        assert_eq!(convex_polygon(&l, &lt[..4], 27).map(|v| v.len()), Some(6));
     }
 
     #[test]

@@ -555,3 +555,116 @@ fn dense_floor_has_gradient_everywhere_after_the_report_smoothing() {
         );
     }
 }
+
+/// Coverage of a convex polygon rasterized as one [`raster::setup_poly`]
+/// equals the coverage of its fan of triangles (the same boundary edges;
+/// the fan's internal edges are shared, so they leave neither holes nor
+/// double coverage): same centre depth and id in every pixel, every
+/// sample owned, and the polygon's interior shaded like the fan's.
+#[test]
+fn convex_polygon_covers_exactly_what_its_triangle_fan_covers() {
+    let (w, h) = (64i32, 64i32);
+    let k = [70.0f32, 70.0, 31.7, 30.2];
+    for (m, rot) in [(5usize, 0.1f32), (16, 0.7), (24, 2.0), (4, 0.3)] {
+        // A tilted regular m-gon (counter-clockwise seen from the camera
+        // side, i.e. front-facing), in front of the camera.
+        let ring: Vec<CamVert> = (0..m)
+            .map(|i| {
+                let a = rot - std::f32::consts::TAU * i as f32 / m as f32;
+                let (x, y) = (0.35 * a.cos(), 0.3 * a.sin());
+                CamVert {
+                    p: [x, y, 1.0 + 0.4 * x - 0.2 * y],
+                    u: 100.0 * x,
+                    v: 80.0 * y,
+                    s: 120.0,
+                }
+            })
+            .collect();
+        let mut edges = Vec::new();
+        let poly = raster::setup_poly(&ring, k, w, h, 0, 0.3, 7, 0, &mut edges)
+            .expect("front-facing polygon");
+        let fan: Vec<raster::Setup> = (1..m - 1)
+            .filter_map(|i| {
+                raster::setup(
+                    [&ring[0], &ring[i], &ring[i + 1]],
+                    k,
+                    w,
+                    h,
+                    0,
+                    0.3,
+                    7,
+                    0,
+                    &mut edges,
+                )
+            })
+            .collect();
+        assert_eq!(fan.len(), m - 2);
+        let cover = |setups: &[raster::Setup]| {
+            let mut buf = TileBuf::new(4);
+            let mut out = (Vec::new(), Vec::new(), Vec::new());
+            for ty in (0..h).step_by(TILE) {
+                for tx in (0..w).step_by(TILE) {
+                    let (tw, th) = ((w - tx).min(TILE as i32), (h - ty).min(TILE as i32));
+                    buf.clear(0);
+                    for s in setups {
+                        let e = s.edges(&edges);
+                        let b = [tx as f64, ty as f64, (tx + tw) as f64, (ty + th) as f64];
+                        let Some(full) = raster::classify(e, b[0], b[1], b[2], b[3]) else {
+                            continue;
+                        };
+                        match s.ne {
+                            3 => raster::cover_tile::<4, 3>(
+                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
+                            ),
+                            4 => raster::cover_tile::<4, 4>(
+                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
+                            ),
+                            5..=8 => raster::cover_tile::<4, 8>(
+                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
+                            ),
+                            _ => raster::cover_tile::<4, MAX_EDGES>(
+                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
+                            ),
+                        }
+                    }
+                    // Flush a tile no triangle touched.
+                    raster::shade_tile::<4>(
+                        tw as usize,
+                        th as usize,
+                        &mut buf,
+                        &Shading {
+                            textures: &[texture::MipTexture::bake(64, 2, 1)],
+                            lod_bias: 0.0,
+                            background: -1.0,
+                        },
+                    );
+                    for j in 0..th as usize {
+                        for i in 0..tw as usize {
+                            let p = j * TILE + i;
+                            out.0.push(buf.cq[p]);
+                            out.1.push(buf.cid[p]);
+                            out.2.push(
+                                buf.sid[4 * p..4 * p + 4]
+                                    .iter()
+                                    .all(|&o| o != raster::NO_TRI),
+                            );
+                        }
+                    }
+                }
+            }
+            out
+        };
+        let (pq, pid, pown) = cover(std::slice::from_ref(&poly));
+        let (fq, fid, fown) = cover(&fan);
+        assert_eq!(pid, fid, "{m}-gon: centre coverage differs");
+        assert_eq!(pown, fown, "{m}-gon: fully owned pixels differ");
+        let inside = pid.iter().filter(|&&i| i == 7).count();
+        assert!(inside > 300, "{m}-gon covers only {inside} pixels");
+        for (a, b) in pq.iter().zip(&fq) {
+            assert!(
+                (a - b).abs() <= 1e-5 * a.abs().max(1e-3),
+                "{m}-gon depth {a} vs {b}"
+            );
+        }
+    }
+}

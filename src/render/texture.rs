@@ -9,14 +9,38 @@
 //! around the pixel's footprint), which removes texture aliasing — the
 //! estimators differentiate the image, so aliasing would be error.
 //!
-//! With AVX2 the texel pairs of [`MipTexture::sample_lanes`] are fetched by
-//! gathers (bit-identical to the portable loads).
+//! Texels are stored as signed 16-bit fractions of [`TEXEL_ONE`] (steps of
+//! 3·10⁻⁵, far below the 8-bit output and the sensor noise), each packed
+//! with its right neighbour in one 32-bit word, so that a bilinear lookup is
+//! two 32-bit loads. With AVX2 the texel pairs of
+//! [`MipTexture::sample_lanes`] are fetched by 32-bit gathers (bit-identical
+//! to the portable loads).
 //!
 //! Texture coordinates are in level-0 texels; one texel is a quarter of the
 //! finest feature size ([`TEXELS_PER_FEATURE`]), so the finest octave's
 //! lattice spacing is 4 texels.
 
 use crate::scene::rng::mix;
+
+/// The 16-bit texel value of 1.0 (texels are quantised to steps of
+/// 1/32767: far below the renderer's noise and the 8-bit output).
+pub const TEXEL_ONE: f32 = 32767.0;
+
+/// Quantises a texel in [-1, 1].
+#[inline]
+fn quantise(v: f32) -> u16 {
+    ((v.clamp(-1.0, 1.0) * TEXEL_ONE).round() as i16) as u16
+}
+
+/// The two texels of a pair.
+#[inline(always)]
+fn unpack(p: u32) -> (f32, f32) {
+    const INV: f32 = 1.0 / TEXEL_ONE;
+    (
+        (p as u16 as i16) as f32 * INV,
+        ((p >> 16) as u16 as i16) as f32 * INV,
+    )
+}
 
 /// Points per call of [`MipTexture::sample_lanes`].
 pub const LANES: usize = 8;
@@ -30,9 +54,10 @@ pub struct MipTexture {
     /// Level-0 side in texels (a power of two).
     pub size: u32,
     /// All levels, level 0 first, each `side²` texel pairs row-major: texel
-    /// `(x, y)` and its right neighbour `(x + 1, y)` (wrapping), so that a
-    /// bilinear lookup needs two loads instead of four.
-    data: Vec<[f32; 2]>,
+    /// `(x, y)` (low 16 bits) and its right neighbour `(x + 1, y)` (high 16
+    /// bits, wrapping) as signed 16-bit fractions of [`TEXEL_ONE`], so that
+    /// a bilinear lookup needs two 32-bit loads instead of four.
+    data: Vec<u32>,
     /// Start of each level in `data`.
     offsets: Vec<usize>,
     /// Highest level index.
@@ -126,7 +151,9 @@ impl MipTexture {
         for &start in &offsets {
             for j in 0..side {
                 let row = &data[start + j * side..start + (j + 1) * side];
-                pairs.extend((0..side).map(|i| [row[i], row[(i + 1) % side]]));
+                pairs.extend((0..side).map(|i| {
+                    quantise(row[i]) as u32 | (quantise(row[(i + 1) % side]) as u32) << 16
+                }));
             }
             side = (side / 2).max(1);
         }
@@ -183,7 +210,7 @@ impl MipTexture {
         let m = side2 - 1;
         // Indices are masked into the level, so the checks below never fail
         // (and the optimiser can drop them).
-        let ([a, b], [c, e]) = (d[(r0 + x0) & m], d[(r1 + x0) & m]);
+        let ((a, b), (c, e)) = (unpack(d[(r0 + x0) & m]), unpack(d[(r1 + x0) & m]));
         let top = a + (b - a) * tx;
         let bot = c + (e - c) * tx;
         top + (bot - top) * ty
@@ -237,7 +264,7 @@ impl MipTexture {
         let mut t = [[0f32; 4]; LANES];
         for k in 0..LANES {
             // Indices are masked into the level: the checks never fail.
-            let ([a, b], [c, e]) = (d[i0[k] as usize], d[i1[k] as usize]);
+            let ((a, b), (c, e)) = (unpack(d[i0[k] as usize]), unpack(d[i1[k] as usize]));
             t[k] = [a, b, c, e];
         }
         let mut out = [0f32; LANES];
@@ -274,13 +301,13 @@ impl MipTexture {
     /// The level-0 texel at integer coordinates (wrapping).
     pub fn texel(&self, i: i64, j: i64) -> f32 {
         let m = self.size as i64 - 1;
-        self.data[((j & m) * self.size as i64 + (i & m)) as usize][0]
+        unpack(self.data[((j & m) * self.size as i64 + (i & m)) as usize]).0
     }
 }
 
 /// The bilinear blend of [`MipTexture::bilinear_lanes`] with the texel
 /// pairs fetched by AVX2 gathers: same operations in the same order (no
-/// FMA), so bit-identical to the portable loads.
+/// FMA), so bit-identical to the portable loads and [`unpack`].
 ///
 /// # Safety
 /// The CPU must support AVX2 and every index in `i0` and `i1` must be below `d.len()`.
@@ -288,38 +315,32 @@ impl MipTexture {
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn bilerp_gather(
-    d: &[[f32; 2]],
+    d: &[u32],
     i0: &[u32; LANES],
     i1: &[u32; LANES],
     tx: &[f32; LANES],
     ty: &[f32; LANES],
 ) -> [f32; LANES] {
     use std::arch::x86_64::*;
-    // Each pair is one 64-bit element: 4 gathers of 4 pairs fetch the 32
-    // texels. The indices are reordered (lanes 0 1 4 5 | 2 3 6 7) so that the
-    // in-lane deinterleave below yields the lanes in order.
-    let base = d.as_ptr() as *const i64;
+    // Each pair is one 32-bit element: 2 gathers of 8 pairs fetch the 32
+    // texels, unpacked (sign-extended 16-bit halves) as `unpack` does.
+    let base = d.as_ptr() as *const i32;
     // SAFETY: the caller guarantees the indices are in `d`, so every gathered
     // pair is inside the slice (indices < 2³¹: levels are ≤ 2²⁰ pairs).
     unsafe {
-        let order = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
-        let vi0 =
-            _mm256_permutevar8x32_epi32(_mm256_loadu_si256(i0.as_ptr() as *const __m256i), order);
-        let vi1 =
-            _mm256_permutevar8x32_epi32(_mm256_loadu_si256(i1.as_ptr() as *const __m256i), order);
-        let g = |v: __m128i| _mm256_castsi256_ps(_mm256_i32gather_epi64::<8>(base, v));
-        let (p0, q0) = (
-            g(_mm256_castsi256_si128(vi0)),
-            g(_mm256_extracti128_si256::<1>(vi0)),
-        );
-        let (p1, q1) = (
-            g(_mm256_castsi256_si128(vi1)),
-            g(_mm256_extracti128_si256::<1>(vi1)),
-        );
-        let a = _mm256_shuffle_ps::<0x88>(p0, q0);
-        let b = _mm256_shuffle_ps::<0xDD>(p0, q0);
-        let c = _mm256_shuffle_ps::<0x88>(p1, q1);
-        let e = _mm256_shuffle_ps::<0xDD>(p1, q1);
+        let g0 =
+            _mm256_i32gather_epi32::<4>(base, _mm256_loadu_si256(i0.as_ptr() as *const __m256i));
+        let g1 =
+            _mm256_i32gather_epi32::<4>(base, _mm256_loadu_si256(i1.as_ptr() as *const __m256i));
+        let inv = _mm256_set1_ps(1.0 / TEXEL_ONE);
+        let lo = |g: __m256i| {
+            _mm256_mul_ps(
+                _mm256_cvtepi32_ps(_mm256_srai_epi32::<16>(_mm256_slli_epi32::<16>(g))),
+                inv,
+            )
+        };
+        let hi = |g: __m256i| _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_srai_epi32::<16>(g)), inv);
+        let (a, b, c, e) = (lo(g0), hi(g0), lo(g1), hi(g1));
         let tx = _mm256_loadu_ps(tx.as_ptr());
         let ty = _mm256_loadu_ps(ty.as_ptr());
         let top = _mm256_add_ps(a, _mm256_mul_ps(_mm256_sub_ps(b, a), tx));
@@ -420,9 +441,10 @@ mod tests {
         assert!(t.sample_lod(3.0, 7.0, 100.0).abs() < 1e-4);
         assert!((t.sample_lod(3.5, 7.5, 0.0) - t.texel(3, 7)).abs() < 1e-6);
         assert!((t.sample_lod(-60.5, 7.5, -1.0) - t.texel(3, 7)).abs() < 1e-6);
-        // Level 1 at its texel centre is the 2×2 mean of level 0.
+        // Level 1 at its texel centre is the 2×2 mean of level 0 (each level
+        // quantised to 16 bits on its own: within two steps).
         let m = 0.25 * (t.texel(2, 6) + t.texel(3, 6) + t.texel(2, 7) + t.texel(3, 7));
-        assert!((t.sample_lod(3.0, 7.0, 1.0) - m).abs() < 1e-6);
+        assert!((t.sample_lod(3.0, 7.0, 1.0) - m).abs() <= 2.0 / TEXEL_ONE);
         // Same seed, same texture; different seed, different texture.
         assert_eq!(MipTexture::bake(64, 3, 5).texel(10, 10), t.texel(10, 10));
         assert_ne!(MipTexture::bake(64, 3, 6).texel(10, 10), t.texel(10, 10));

@@ -183,7 +183,7 @@ pub struct Scene {
 }
 
 /// Number of side facets of rendered cylinders.
-pub const CYLINDER_SEGMENTS: u32 = 24;
+pub const CYLINDER_SEGMENTS: u32 = 16;
 
 fn spec(t: &TextureConfig, seed: u64) -> TextureSpec {
     TextureSpec {
