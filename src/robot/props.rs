@@ -2,13 +2,15 @@
 //! clutter) and the box pulled by a cord (issue 5 item 5, the moving object
 //! of §6.3): a dynamic cuboid resting on the floor with friction, tied by a
 //! rapier rope joint to a kinematic anchor that moves at constant velocity.
-//! The renderer draws the box where the physics puts it
+//! [`RobotWorld::add_scene_props`] adds a scene's clutter and box; the
+//! renderer draws the box where the physics puts it
 //! ([`RobotWorld::moving_box_pose`]).
 
 use super::error::RobotError;
 use super::world::RobotWorld;
 use crate::camera::Pose;
 use crate::error::FieldError;
+use crate::scene::{Scene, Shape};
 use glam::DVec3;
 use rapier3d::math::{Real, Rotation, Vector};
 use rapier3d::prelude::*;
@@ -170,6 +172,34 @@ impl RobotWorld {
             .build();
         self.physics.impulse_joints.insert(anchor, body, rope, true);
         self.props.pulled = Some(PulledBox { body, anchor });
+        Ok(())
+    }
+
+    /// Adds the physical props of `scene`: its clutter as static bodies and
+    /// its moving box pulled by its cord — the same scene the renderer draws.
+    pub fn add_scene_props(&mut self, scene: &Scene) -> Result<(), RobotError> {
+        for o in &scene.clutter {
+            match o.shape {
+                Shape::Box { half_extents } => {
+                    self.add_static_box(half_extents.to_array(), o.pose(), o.friction)?
+                }
+                Shape::Cylinder {
+                    radius,
+                    half_height,
+                } => self.add_static_cylinder(radius, half_height, o.pose(), o.friction)?,
+            }
+        }
+        if let Some(b) = &scene.moving_box {
+            self.add_pulled_box(
+                b.half_extents.to_array(),
+                b.start_pose,
+                b.mass,
+                b.friction,
+                b.anchor_start.to_array(),
+                b.anchor_velocity.to_array(),
+                b.cord_length,
+            )?;
+        }
         Ok(())
     }
 

@@ -153,7 +153,7 @@ fn motor_tracking(t: CameraTwist, periods: usize, from: usize) -> (f64, f64, f64
 fn motor_drive_follows_the_twist_after_settling() {
     // 0.1 m/s translation and 0.1 rad/s rotation; from the third period on,
     // the average over each 0.1 s period is within 2 % of the command and
-    // every 1/240 s sub-step within 5 %.
+    // every physics sub-step (1/120 s by default) within 5 %.
     let t = CameraTwist {
         linear_world: [0.06, 0.05, -0.06],
         angular_camera: [0.05, -0.08, 0.03],
@@ -435,7 +435,7 @@ fn physics_step_cost() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
         }
         times.sort_by(f64::total_cmp);
-        println!("{drive:?}: one 0.1 s control period (24 steps at 240 Hz): median {:.3} ms, p90 {:.3} ms", times[n / 2], times[n * 9 / 10]);
+        println!("{drive:?}: one 0.1 s control period (12 steps at 120 Hz): median {:.3} ms, p90 {:.3} ms", times[n / 2], times[n * 9 / 10]);
     }
 }
 

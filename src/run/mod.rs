@@ -276,6 +276,7 @@ fn run_robot(
                 "iou": d.metrics.iou,
                 "false_positive_fraction": d.metrics.false_positive_fraction,
                 "labels": d.labels,
+                "regions": d.regions,
                 "recall": d.metrics.recall,
                 "precision": d.metrics.precision,
                 "status": d.degeneracy.unwrap_or("ok"),

@@ -20,14 +20,14 @@
 use super::{angle_to_axis_deg, classify, ControlConfig, ControlMode, RunStatus, TickRecord};
 use crate::camera::{FocalPoint, Intrinsics, Pose};
 use crate::control::Law;
-use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector};
+use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector, Region};
 use crate::error::{finite, positive, FieldError};
 use crate::motion::{Estimator, EstimatorConfig};
 use crate::observation::{Observation, PanTilt};
 use crate::record::Recorder;
 use crate::render::{Frame, Renderer};
 use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotWorld, StepReport};
-use crate::scene::{Scene, SceneConfig, Shape, MOVING_BOX_ID};
+use crate::scene::{Scene, SceneConfig, MOVING_BOX_ID};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -49,7 +49,9 @@ pub struct RobotLoopConfig {
     pub control_period: f64,
     /// Discrete control: time the rotation is withdrawn before the pair is
     /// taken, so that the arm has stopped rotating (the report's controller
-    /// needed ≥ 10 ms for a command to take effect), s (default 0.15).
+    /// needed ≥ 10 ms for a command to take effect), s (default 0.05: with
+    /// the default motors the residual rotation during the pair is below
+    /// 2·10⁻³ rad/s).
     pub settle_time: f64,
     /// Largest pan/tilt rate the actuator accepts, rad/s; larger commands are
     /// scaled down keeping their direction (default 0.5).
@@ -71,7 +73,7 @@ impl Default for RobotLoopConfig {
             offset_deg: [20.0, 20.0],
             frame_interval: 0.1,
             control_period: 0.1,
-            settle_time: 0.15,
+            settle_time: 0.05,
             max_rotation_rate: 0.5,
             min_camera_height: 0.2,
             flow_arrow_step: 8,
@@ -190,6 +192,9 @@ pub struct DetectionOutcome {
     pub metrics: DetectionMetrics,
     /// Motion type of each detected region.
     pub labels: Vec<String>,
+    /// The detected regions with the numbers behind their verdicts
+    /// (divergence against the background's, residual flow).
+    pub regions: Vec<Region>,
     /// Why detection failed, when it did.
     pub degeneracy: Option<&'static str>,
 }
@@ -250,28 +255,7 @@ impl RobotExperiment {
             let hit = start.translation + axis * t;
             shift_scene(&mut scene, DVec3::new(hit.x, hit.y, 0.0));
         }
-        for o in &scene.clutter {
-            match o.shape {
-                Shape::Box { half_extents } => {
-                    arm.add_static_box(half_extents.to_array(), o.pose(), o.friction)?
-                }
-                Shape::Cylinder {
-                    radius,
-                    half_height,
-                } => arm.add_static_cylinder(radius, half_height, o.pose(), o.friction)?,
-            }
-        }
-        if let Some(b) = &scene.moving_box {
-            arm.add_pulled_box(
-                b.half_extents.to_array(),
-                b.start_pose,
-                b.mass,
-                b.friction,
-                b.anchor_start.to_array(),
-                b.anchor_velocity.to_array(),
-                b.cord_length,
-            )?;
-        }
+        arm.add_scene_props(&scene)?;
         let renderer = Renderer::new(s.camera, &scene)
             .map_err(|e| SetupError::Field(FieldError::new("scene", e.to_string())))?;
         let estimator =
@@ -473,6 +457,7 @@ impl RobotExperiment {
         Some(DetectionOutcome {
             metrics: *m,
             labels: region_labels(det.regions()),
+            regions: det.regions().to_vec(),
             degeneracy: *degeneracy,
         })
     }

@@ -11,12 +11,60 @@ pub struct Counting;
 thread_local! {
     static ON: Cell<bool> = const { Cell::new(false) };
     static COUNT: Cell<usize> = const { Cell::new(0) };
+    static TRACE: Cell<bool> = const { Cell::new(false) };
+    static SITES: std::cell::RefCell<Sites> = const { std::cell::RefCell::new(Sites::new()) };
+}
+
+/// Where traced allocations were made.
+struct Sites {
+    /// Inside rapier or parry (the physics step).
+    physics: usize,
+    /// Elsewhere, with the first few backtraces.
+    other: Vec<String>,
+    /// Backtraces that named no function of ours or of the physics crates.
+    unnamed: usize,
+}
+
+impl Sites {
+    const fn new() -> Self {
+        Self {
+            physics: 0,
+            other: Vec::new(),
+            unnamed: 0,
+        }
+    }
+}
+
+/// Records the current allocation's site (counting is off meanwhile: the
+/// backtrace allocates).
+fn classify() {
+    ON.with(|o| o.set(false));
+    let bt = std::backtrace::Backtrace::force_capture().to_string();
+    SITES.with(|s| {
+        let mut s = s.borrow_mut();
+        if bt.contains("rapier3d::") || bt.contains("parry3d::") {
+            s.physics += 1;
+        } else {
+            if !bt.contains("dynservo::") {
+                s.unnamed += 1;
+            }
+            if s.other.len() < 3 {
+                s.other.push(bt);
+            } else {
+                s.other.push(String::new());
+            }
+        }
+    });
+    ON.with(|o| o.set(true));
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         if ON.with(|o| o.get()) {
             COUNT.with(|c| c.set(c.get() + 1));
+            if TRACE.with(|t| t.get()) {
+                classify();
+            }
         }
         unsafe { System.alloc(l) }
     }
@@ -26,6 +74,9 @@ unsafe impl GlobalAlloc for Counting {
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
         if ON.with(|o| o.get()) {
             COUNT.with(|c| c.set(c.get() + 1));
+            if TRACE.with(|t| t.get()) {
+                classify();
+            }
         }
         unsafe { System.realloc(p, l, n) }
     }
@@ -44,8 +95,10 @@ fn allocations(f: impl FnOnce()) -> usize {
 }
 
 /// The robot loop's own work does not allocate; rapier's physics step does
-/// (its island, contact and solver bookkeeping). The iteration's
-/// allocations are pinned to what the physics steps alone make.
+/// (its island, contact and solver bookkeeping, and a temporary in the
+/// multibody's Coriolis term once a joint moves faster than 10⁻³/dt). Every
+/// allocation of steady-state iterations is traced to its call stack: all
+/// of them must be inside rapier or parry.
 #[test]
 fn robot_iteration_allocates_only_in_the_physics_step() {
     let loaded = dynservo::scenario::load("robot-detect-moving-box").unwrap();
@@ -57,43 +110,33 @@ fn robot_iteration_allocates_only_in_the_physics_step() {
     for i in 0..5 {
         exp.iterate(i, &law, &mut rot, None).unwrap();
     }
-    let per_iteration = allocations(|| {
-        for i in 5..10 {
+    TRACE.with(|t| t.set(true));
+    let total = allocations(|| {
+        for i in 5..8 {
             exp.iterate(i, &law, &mut rot, None).unwrap();
         }
-    }) / 5;
-    // The same physics alone: the arm with the same scene props, stepped for
-    // the same simulated time per iteration (settle + pair + command).
-    let mut arm = dynservo::robot::RobotWorld::new(&sc.robot, &loaded.base_dir).unwrap();
-    let b = exp.scene().moving_box.unwrap();
-    arm.add_pulled_box(
-        b.half_extents.to_array(),
-        b.start_pose,
-        b.mass,
-        b.friction,
-        b.anchor_start.to_array(),
-        b.anchor_velocity.to_array(),
-        b.cord_length,
-    )
-    .unwrap();
-    let rl = &sc.robot_loop;
-    let period = rl.settle_time + rl.frame_interval + rl.control_period;
-    let twist = dynservo::robot::CameraTwist {
-        linear_world: [0.02, 0.0, -0.01],
-        angular_camera: [0.01, 0.01, 0.0],
-    };
-    arm.step(twist, period).unwrap();
-    let physics = allocations(|| {
-        arm.step(twist, period).unwrap();
     });
-    eprintln!("allocations per robot iteration {per_iteration}, physics alone {physics}");
+    TRACE.with(|t| t.set(false));
+    let s = SITES.with(|s| std::mem::replace(&mut *s.borrow_mut(), Sites::new()));
+    eprintln!(
+        "allocations in 3 robot iterations: {total}, in the physics step {}",
+        s.physics
+    );
+    assert_eq!(s.physics + s.other.len(), total);
     assert!(
-        physics > 0,
-        "rapier no longer allocates: tighten this test to zero"
+        s.physics > 0,
+        "rapier no longer allocates: tighten this test to zero allocations"
     );
     assert!(
-        per_iteration <= physics + physics / 5 + 10,
-        "the loop allocates beyond the physics: {per_iteration} vs {physics}"
+        s.unnamed == 0,
+        "{} backtraces named no function (symbols stripped?): the test cannot attribute them",
+        s.unnamed
+    );
+    assert!(
+        s.other.is_empty(),
+        "{} allocations outside the physics step, first at:\n{}",
+        s.other.len(),
+        s.other[0]
     );
 }
 

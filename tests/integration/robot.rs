@@ -229,13 +229,13 @@ fn render_and_estimate_commands() {
 #[test]
 fn robot_final_angles_are_pinned() {
     let pins: [(&str, f64, &str); 7] = [
-        ("robot-foe", 0.3704, "converged"),
-        ("robot-vel20-discrete", 0.2610, "converged"),
-        ("robot-vel22-discrete", 0.2610, "converged"),
-        ("robot-vel20-continuous", 0.3031, "converged"),
-        ("robot-vel22-continuous", 0.7344, "max_iterations"),
-        ("robot-accel", 43.838, "fixation"),
-        ("robot-vel22-moving-box", 0.6439, "max_iterations"),
+        ("robot-foe", 0.2852, "converged"),
+        ("robot-vel20-discrete", 0.2267, "converged"),
+        ("robot-vel22-discrete", 0.2267, "converged"),
+        ("robot-vel20-continuous", 0.1755, "converged"),
+        ("robot-vel22-continuous", 0.5890, "max_iterations"),
+        ("robot-accel", 43.981, "fixation"),
+        ("robot-vel22-moving-box", 0.6794, "max_iterations"),
     ];
     for (name, angle, status) in pins {
         let d = tmpdir(&format!("pin-{name}"));
