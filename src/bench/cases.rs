@@ -146,12 +146,11 @@ fn robot_cases(out: &mut Vec<Case>) {
         size: Some((k.width, k.height)),
         target_ms: Some(1.0),
         run: Box::new(move || {
-            // Restart before the camera reaches the floor.
-            if i % 40 == 0 {
-                if let Ok(e) = crate::run::robot_experiment(&loaded, k) {
-                    exp = e;
-                    rot = PanTilt::ZERO;
-                }
+            // Back to the start pose before the camera reaches the floor
+            // (cheap: rebuilding the experiment would bake its textures
+            // inside the timed call).
+            if i % 40 == 0 && i > 0 && exp.restart_arm().is_ok() {
+                rot = PanTilt::ZERO;
             }
             let _ = exp.iterate(i, &law, &mut rot, None);
             i += 1;

@@ -218,6 +218,8 @@ pub struct RobotExperiment {
     run: RobotLoopConfig,
     control: ControlConfig,
     camera: Intrinsics,
+    /// Joint positions at the start of the run (after the arm settled).
+    q_start: [f64; 6],
 }
 
 /// Moves every object of the scene by `offset` (the floor is unbounded in
@@ -265,7 +267,9 @@ impl RobotExperiment {
             None => None,
         };
         let velocity = s.run.translation_direction(&start) * s.run.speed;
+        let q_start = arm.joint_positions();
         Ok(Self {
+            q_start,
             arm,
             scene,
             renderer,
@@ -339,6 +343,14 @@ impl RobotExperiment {
             .map_err(|e| RobotError::BadCommand(format!("render: {e}")))?;
         self.pair_poses[i] = (pose, b);
         Ok(pose)
+    }
+
+    /// Puts the arm back at the run's start joint positions, at rest, for
+    /// repeated trials and benchmarks without rebuilding the experiment
+    /// (the renderer's textures, the estimator's buffers). The pulled box
+    /// and the clock are not reset.
+    pub fn restart_arm(&mut self) -> Result<(), RobotError> {
+        self.arm.set_joint_positions(self.q_start)
     }
 
     /// Logs the static parts of the recording.
