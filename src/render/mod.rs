@@ -39,7 +39,9 @@ use crate::camera::{CameraError, Intrinsics, Pose};
 use crate::scene::rng::{mix, SplitMix64};
 use crate::scene::{Acquisition, MeshData, Scene, TextureSpec, BACKGROUND_ID, MOVING_BOX_ID};
 use clip::{CamVert, Plane, MAX_POLY};
-use raster::{Setup, Shading, TileBuf, FULL_TILE, MAX_EDGES, RGSS4, TILE};
+use raster::{
+    Material, Setup, Shading, TileBuf, TileRect, Viewport, FULL_TILE, MAX_EDGES, RGSS4, TILE,
+};
 use std::fmt;
 use texture::{MipTexture, TEXELS_PER_FEATURE};
 
@@ -81,10 +83,7 @@ impl std::error::Error for RenderError {}
 #[derive(Debug, Clone, Copy)]
 struct Tri {
     v: [u32; 3],
-    tex: u8,
-    contrast: f32,
-    id: u16,
-    surf: u32,
+    m: Material,
 }
 
 /// A planar convex polygon of one surface (vertex loop
@@ -93,10 +92,7 @@ struct Tri {
 struct Poly {
     v0: u32,
     n: u32,
-    tex: u8,
-    contrast: f32,
-    id: u16,
-    surf: u32,
+    m: Material,
 }
 
 /// Most vertices of a polygon before clipping (each of the five clip
@@ -417,8 +413,11 @@ impl Renderer {
         }
         self.setups.clear();
         self.edges.clear();
-        let kk = [fx, fy, cx, cy];
-        let (wi, hi) = (w as i32, h as i32);
+        let vp = Viewport {
+            k: [fx, fy, cx, cy],
+            w: w as i32,
+            h: h as i32,
+        };
         for t in &self.tris {
             let [a, b, cc] = t.v.map(|i| i as usize);
             let (ca, cb, ccc) = (self.codes[a], self.codes[b], self.codes[cc]);
@@ -429,13 +428,8 @@ impl Renderer {
             if clip_mask == 0 {
                 if let Some(s) = raster::setup(
                     [&self.cam[a], &self.cam[b], &self.cam[cc]],
-                    kk,
-                    wi,
-                    hi,
-                    t.tex,
-                    t.contrast,
-                    t.id,
-                    t.surf,
+                    &vp,
+                    t.m,
                     &mut self.edges,
                 ) {
                     self.setups.push(s);
@@ -450,13 +444,8 @@ impl Renderer {
             for i in 1..n.saturating_sub(1) {
                 if let Some(s) = raster::setup(
                     [&poly[0], &poly[i], &poly[i + 1]],
-                    kk,
-                    wi,
-                    hi,
-                    t.tex,
-                    t.contrast,
-                    t.id,
-                    t.surf,
+                    &vp,
+                    t.m,
                     &mut self.edges,
                 ) {
                     self.setups.push(s);
@@ -481,17 +470,7 @@ impl Renderer {
             if any & 0x1F != 0 {
                 n = clip::clip_polygon(&clip_planes as &[Plane], any & 0x1F, &mut poly, n);
             }
-            if let Some(s) = raster::setup_poly(
-                &poly[..n],
-                kk,
-                wi,
-                hi,
-                pl.tex,
-                pl.contrast,
-                pl.id,
-                pl.surf,
-                &mut self.edges,
-            ) {
+            if let Some(s) = raster::setup_poly(&poly[..n], &vp, pl.m, &mut self.edges) {
                 self.setups.push(s);
             }
         }
@@ -614,19 +593,13 @@ impl Renderer {
                     let (i, full) = (item & !FULL_TILE, item & FULL_TILE != 0);
                     let t = &self.setups[i as usize];
                     let e = t.edges(&self.edges);
-                    let (x0, y0, tw, th) = (x0 as i32, y0 as i32, tw as i32, th as i32);
-                    let tile = &mut self.tile;
-                    // Triangles, quads, and polygons padded to 8 or 32 edges.
-                    match t.ne {
-                        3 => raster::cover_tile::<S, 3>(t, e, x0, y0, tw, th, offsets, full, tile),
-                        4 => raster::cover_tile::<S, 4>(t, e, x0, y0, tw, th, offsets, full, tile),
-                        5..=8 => {
-                            raster::cover_tile::<S, 8>(t, e, x0, y0, tw, th, offsets, full, tile)
-                        }
-                        _ => raster::cover_tile::<S, MAX_EDGES>(
-                            t, e, x0, y0, tw, th, offsets, full, tile,
-                        ),
-                    }
+                    let r = TileRect {
+                        x: x0 as i32,
+                        y: y0 as i32,
+                        w: tw as i32,
+                        h: th as i32,
+                    };
+                    raster::cover_tile_any::<S>(t, e, r, offsets, full, &mut self.tile);
                 }
                 raster::shade_tile::<S>(tw, th, &mut self.tile, &sh);
                 for j in 0..th {
@@ -731,10 +704,12 @@ fn push_surfaces(
             polys.push(Poly {
                 v0: poly_verts.len() as u32,
                 n: lp.len() as u32,
-                tex,
-                contrast,
-                id,
-                surf: surfs[k],
+                m: Material {
+                    tex,
+                    contrast,
+                    id,
+                    surf: surfs[k],
+                },
             });
             poly_verts.extend(lp.iter().map(|&i| i + base));
             for &i in &members {
@@ -746,10 +721,12 @@ fn push_surfaces(
         let t = triangles[k];
         tris.push(Tri {
             v: [t[0] + base, t[1] + base, t[2] + base],
-            tex,
-            contrast,
-            id,
-            surf: surfs[k],
+            m: Material {
+                tex,
+                contrast,
+                id,
+                surf: surfs[k],
+            },
         });
     }
 }

@@ -85,22 +85,41 @@ impl Setup {
     }
 }
 
+/// The projection and image a primitive is set up for.
+#[derive(Debug, Clone, Copy)]
+pub struct Viewport {
+    /// Pinhole intrinsics `[fx, fy, cx, cy]` in pixels.
+    pub k: [f32; 4],
+    /// Image width in pixels.
+    pub w: i32,
+    /// Image height in pixels.
+    pub h: i32,
+}
+
+/// What a primitive carries to shading besides its geometry.
+#[derive(Debug, Clone, Copy)]
+pub struct Material {
+    /// Texture index.
+    pub tex: u8,
+    /// Texture contrast.
+    pub contrast: f32,
+    /// Object id (the id buffer's value).
+    pub id: u16,
+    /// Surface index (coplanar primitives of one surface share it).
+    pub surf: u32,
+}
+
 /// Projects a camera-space triangle and builds its setup, appending its 3
 /// edge functions to `edges`; `None` (and nothing appended) when it is
 /// back-facing, degenerate or off-screen.
-#[allow(clippy::too_many_arguments)]
 pub fn setup(
     v: [&CamVert; 3],
-    k: [f32; 4],
-    w: i32,
-    h: i32,
-    tex: u8,
-    contrast: f32,
-    id: u16,
-    surf: u32,
+    vp: &Viewport,
+    m: Material,
     edges: &mut Vec<[f64; 3]>,
 ) -> Option<Setup> {
-    let [fx, fy, cx, cy] = k;
+    let [fx, fy, cx, cy] = vp.k;
+    let (w, h) = (vp.w, vp.h);
     let mut x = [0f32; 3];
     let mut y = [0f32; 3];
     let mut at = [[0f64; 3]; 4];
@@ -128,39 +147,47 @@ pub fn setup(
         return None;
     }
     let order = [0usize, 2, 1];
-    let area = -area;
-    let bx0 = (x.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
-    let by0 = (y.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
-    let bx1 = (x.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(w);
-    let by1 = (y.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(h);
-    if bx0 >= bx1 || by0 >= by1 {
-        return None;
-    }
+    let bbox = pixel_bbox(&x, &y, w, h)?;
     let e0 = edges.len() as u32;
     for e in 0..3 {
         let a = order[e];
         let b = order[(e + 1) % 3];
         edges.push(edge_fn(x[a], y[a], x[b], y[b]));
     }
-    let mut plane = [[0f64; 3]; 4];
-    for (p, f) in plane.iter_mut().zip(at.iter()) {
-        // Plane through the three (x, y, f) points (orientation-independent).
-        let s = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
-        let px = ((f[1] - f[0]) * (y2 - y0) - (f[2] - f[0]) * (y1 - y0)) / s;
-        let py = ((f[2] - f[0]) * (x1 - x0) - (f[1] - f[0]) * (x2 - x0)) / s;
-        *p = [f[0] - px * x0 - py * y0, px, py];
-    }
-    let _ = area;
+    let pts = [(x0, y0), (x1, y1), (x2, y2)];
+    let plane = at.map(|f| plane3(pts, f));
     Some(Setup {
-        bbox: [bx0, by0, bx1, by1],
+        bbox,
         e0,
         ne: 3,
         plane,
-        tex,
-        contrast,
-        id,
-        surf,
+        tex: m.tex,
+        contrast: m.contrast,
+        id: m.id,
+        surf: m.surf,
     })
+}
+
+/// Pixel bounding box `[x0, y0, x1, y1)` of projected points, clipped to
+/// the `w`×`h` image; `None` when nothing of it is on screen.
+fn pixel_bbox(x: &[f32], y: &[f32], w: i32, h: i32) -> Option<[i32; 4]> {
+    let bx0 = (x.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
+    let by0 = (y.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
+    let bx1 = (x.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(w);
+    let by1 = (y.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(h);
+    (bx0 < bx1 && by0 < by1).then_some([bx0, by0, bx1, by1])
+}
+
+/// The attribute plane `[p0, px, py]` (`f = p0 + px x + py y`) through the
+/// three points `(x, y, f)` (orientation-independent; the points must not
+/// be collinear).
+#[inline]
+fn plane3(p: [(f64, f64); 3], f: [f64; 3]) -> [f64; 3] {
+    let [(x0, y0), (x1, y1), (x2, y2)] = p;
+    let s = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
+    let px = ((f[1] - f[0]) * (y2 - y0) - (f[2] - f[0]) * (y1 - y0)) / s;
+    let py = ((f[2] - f[0]) * (x1 - x0) - (f[1] - f[0]) * (x2 - x0)) / s;
+    [f[0] - px * x0 - py * y0, px, py]
 }
 
 /// The edge function of the directed edge `a → b`, sign-symmetric: the
@@ -178,19 +205,14 @@ fn edge_fn(xa: f32, ya: f32, xb: f32, yb: f32) -> [f64; 3] {
 /// `None` (and nothing appended) when it is back-facing, degenerate or
 /// off-screen. Projected vertices closer than 10⁻³ pixel to the previous
 /// one are merged, so that no edge is too short to have a direction.
-#[allow(clippy::too_many_arguments)]
 pub fn setup_poly(
     v: &[CamVert],
-    k: [f32; 4],
-    w: i32,
-    h: i32,
-    tex: u8,
-    contrast: f32,
-    id: u16,
-    surf: u32,
+    vp: &Viewport,
+    m: Material,
     edges: &mut Vec<[f64; 3]>,
 ) -> Option<Setup> {
-    let [fx, fy, cx, cy] = k;
+    let [fx, fy, cx, cy] = vp.k;
+    let (w, h) = (vp.w, vp.h);
     let mut x = [0f32; MAX_EDGES];
     let mut y = [0f32; MAX_EDGES];
     let mut idx = [0usize; MAX_EDGES];
@@ -220,13 +242,7 @@ pub fn setup_poly(
     if area.is_nan() || area >= -1e-9 {
         return None;
     }
-    let bx0 = (x.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
-    let by0 = (y.iter().cloned().fold(f32::MAX, f32::min).floor() as i32).max(0);
-    let bx1 = (x.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(w);
-    let by1 = (y.iter().cloned().fold(f32::MIN, f32::max).ceil() as i32 + 1).min(h);
-    if bx0 >= bx1 || by0 >= by1 {
-        return None;
-    }
+    let bbox = pixel_bbox(x, y, w, h)?;
     // Attribute planes through a well-spread vertex triple: vertex 0, the
     // farthest from it, and the farthest from their line.
     let d2 = |i: usize| {
@@ -253,8 +269,8 @@ pub fn setup_poly(
     if s.abs() < 1e-9 {
         return None;
     }
-    let mut plane = [[0f64; 3]; 4];
-    for (a, p) in plane.iter_mut().enumerate() {
+    let pts = [(x0, y0), (x1, y1), (x2, y2)];
+    let plane: [[f64; 3]; 4] = std::array::from_fn(|a| {
         let f = tri.map(|t| {
             let c = &v[idx[t]];
             let q = 1.0 / c.p[2];
@@ -265,10 +281,8 @@ pub fn setup_poly(
                 _ => c.s * q,
             }) as f64
         });
-        let px = ((f[1] - f[0]) * (y2 - y0) - (f[2] - f[0]) * (y1 - y0)) / s;
-        let py = ((f[2] - f[0]) * (x1 - x0) - (f[1] - f[0]) * (x2 - x0)) / s;
-        *p = [f[0] - px * x0 - py * y0, px, py];
-    }
+        plane3(pts, f)
+    });
     // Reversed traversal: positive orientation (≥ 0 inside), as for triangles.
     let e0 = edges.len() as u32;
     for i in 0..n {
@@ -276,14 +290,14 @@ pub fn setup_poly(
         edges.push(edge_fn(x[i], y[i], x[j], y[j]));
     }
     Some(Setup {
-        bbox: [bx0, by0, bx1, by1],
+        bbox,
         e0,
         ne: n as u8,
         plane,
-        tex,
-        contrast,
-        id,
-        surf,
+        tex: m.tex,
+        contrast: m.contrast,
+        id: m.id,
+        surf: m.surf,
     })
 }
 
@@ -460,17 +474,15 @@ fn local_plane(p: &[f64; 3], txf: f64, tyf: f64) -> [f32; 3] {
 
 #[allow(clippy::needless_range_loop)]
 impl<const S: usize, const E: usize> Local<S, E> {
-    #[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
-    fn new(
-        t: &Setup,
-        edges: &[[f64; 3]],
-        tx: i32,
-        ty: i32,
-        tw: i32,
-        th: i32,
-        offsets: &[[f32; 2]; S],
-    ) -> Self {
+    fn new(t: &Setup, edges: &[[f64; 3]], r: TileRect, offsets: &[[f32; 2]; S]) -> Self {
+        let TileRect {
+            x: tx,
+            y: ty,
+            w: tw,
+            h: th,
+        } = r;
         let (txf, tyf) = (tx as f64, ty as f64);
         // Tile-local edge functions (sign-symmetric: shared edges stay exact).
         // Padding edges: a = b = 0 and a huge c, inside everywhere.
@@ -631,6 +643,38 @@ impl<const S: usize, const E: usize> Local<S, E> {
     }
 }
 
+/// A tile's pixel rectangle: origin `(x, y)`, size `w × h`.
+#[derive(Debug, Clone, Copy)]
+pub struct TileRect {
+    /// Left pixel column.
+    pub x: i32,
+    /// Top pixel row.
+    pub y: i32,
+    /// Width in pixels (at most [`TILE`]).
+    pub w: i32,
+    /// Height in pixels (at most [`TILE`]).
+    pub h: i32,
+}
+
+/// [`cover_tile`] instantiated for the setup's edge count: triangles,
+/// quads, and polygons padded to 8 or [`MAX_EDGES`] edges.
+#[inline(always)]
+pub fn cover_tile_any<const S: usize>(
+    t: &Setup,
+    edges: &[[f64; 3]],
+    r: TileRect,
+    offsets: &[[f32; 2]; S],
+    full: bool,
+    buf: &mut TileBuf,
+) {
+    match t.ne {
+        3 => cover_tile::<S, 3>(t, edges, r, offsets, full, buf),
+        4 => cover_tile::<S, 4>(t, edges, r, offsets, full, buf),
+        5..=8 => cover_tile::<S, 8>(t, edges, r, offsets, full, buf),
+        _ => cover_tile::<S, MAX_EDGES>(t, edges, r, offsets, full, buf),
+    }
+}
+
 /// Coverage pass: depth-tests triangle `t` into the tile at pixel origin
 /// `(tx, ty)` of size `tw × th` — the centre depth and id, and the `S`
 /// samples' depth and owner — and appends its shading slot to `buf.slots`
@@ -638,20 +682,18 @@ impl<const S: usize, const E: usize> Local<S, E> {
 /// the slot of the first of them). Pixels whose centre and
 /// samples are all inside skip the edge tests; `full` (from [`classify`])
 /// says the triangle covers the whole tile.
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 pub fn cover_tile<const S: usize, const E: usize>(
     t: &Setup,
     edges: &[[f64; 3]],
-    tx: i32,
-    ty: i32,
-    tw: i32,
-    th: i32,
+    r: TileRect,
     offsets: &[[f32; 2]; S],
     full: bool,
     buf: &mut TileBuf,
 ) {
-    let l = Local::<S, E>::new(t, edges, tx, ty, tw, th, offsets);
+    let (tx, ty) = (r.x, r.y);
+    let l = Local::<S, E>::new(t, edges, r, offsets);
     // The first triangle of a tile that it covers wholly compares against
     // the cleared values instead of reading them (it writes every pixel).
     let store = buf.pending && full;

@@ -581,22 +581,16 @@ fn convex_polygon_covers_exactly_what_its_triangle_fan_covers() {
             })
             .collect();
         let mut edges = Vec::new();
-        let poly = raster::setup_poly(&ring, k, w, h, 0, 0.3, 7, 0, &mut edges)
-            .expect("front-facing polygon");
+        let vp = raster::Viewport { k, w, h };
+        let mat = raster::Material {
+            tex: 0,
+            contrast: 0.3,
+            id: 7,
+            surf: 0,
+        };
+        let poly = raster::setup_poly(&ring, &vp, mat, &mut edges).expect("front-facing polygon");
         let fan: Vec<raster::Setup> = (1..m - 1)
-            .filter_map(|i| {
-                raster::setup(
-                    [&ring[0], &ring[i], &ring[i + 1]],
-                    k,
-                    w,
-                    h,
-                    0,
-                    0.3,
-                    7,
-                    0,
-                    &mut edges,
-                )
-            })
+            .filter_map(|i| raster::setup([&ring[0], &ring[i], &ring[i + 1]], &vp, mat, &mut edges))
             .collect();
         assert_eq!(fan.len(), m - 2);
         let cover = |setups: &[raster::Setup]| {
@@ -612,20 +606,13 @@ fn convex_polygon_covers_exactly_what_its_triangle_fan_covers() {
                         let Some(full) = raster::classify(e, b[0], b[1], b[2], b[3]) else {
                             continue;
                         };
-                        match s.ne {
-                            3 => raster::cover_tile::<4, 3>(
-                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
-                            ),
-                            4 => raster::cover_tile::<4, 4>(
-                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
-                            ),
-                            5..=8 => raster::cover_tile::<4, 8>(
-                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
-                            ),
-                            _ => raster::cover_tile::<4, MAX_EDGES>(
-                                s, e, tx, ty, tw, th, &RGSS4, full, &mut buf,
-                            ),
-                        }
+                        let r = raster::TileRect {
+                            x: tx,
+                            y: ty,
+                            w: tw,
+                            h: th,
+                        };
+                        raster::cover_tile_any::<4>(s, e, r, &RGSS4, full, &mut buf);
                     }
                     // Flush a tile no triangle touched.
                     raster::shade_tile::<4>(
