@@ -37,8 +37,9 @@ pub struct RobotConfig {
     /// `"motor"` (default) or `"kinematic"`.
     pub drive: Drive,
     /// Physics time step in seconds (default 1/120 s: the motors below are
-    /// stable and follow the commanded twist within the stated tolerance at
-    /// this step; 1/100 s no longer keeps the tracking lag under 1%).
+    /// stable and follow the commanded twist within the tested tolerances at
+    /// this step; at 1/100 s they lag a new command by one whole step, a
+    /// mean error of 10% over the first 0.1 s period, the tested limit).
     pub physics_dt: f64,
     /// Motor position gain, 1/s² (acceleration-based; default 32400, i.e. a
     /// 180 rad/s natural frequency).
