@@ -38,7 +38,7 @@ pub use frame::Frame;
 use crate::camera::{CameraError, Intrinsics, Pose};
 use crate::scene::rng::{mix, SplitMix64};
 use crate::scene::{Acquisition, MeshData, Scene, TextureSpec, BACKGROUND_ID, MOVING_BOX_ID};
-use clip::{CamVert, Plane, MAX_POLY};
+use clip::{CamVert, Plane};
 use raster::{
     Material, Setup, Shading, TileBuf, TileRect, Viewport, FULL_TILE, MAX_EDGES, RGSS4, TILE,
 };
@@ -79,20 +79,24 @@ impl fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
-/// A triangle of the renderer's geometry.
-#[derive(Debug, Clone, Copy)]
-struct Tri {
-    v: [u32; 3],
-    m: Material,
-}
-
-/// A planar convex polygon of one surface (vertex loop
+/// A primitive of the renderer's geometry: a triangle (`n = 3`) or a
+/// planar convex polygon of one surface (vertex loop
 /// `poly_verts[v0..v0 + n]`, counter-clockwise seen from its front).
 #[derive(Debug, Clone, Copy)]
 struct Poly {
     v0: u32,
     n: u32,
     m: Material,
+}
+
+/// The primitives while the renderer is built: triangles and polygons
+/// apart, so that all triangles come first (the order of the setups
+/// decides depth ties), vertex loops shared.
+#[derive(Debug, Default)]
+struct Prims {
+    tris: Vec<Poly>,
+    polys: Vec<Poly>,
+    verts: Vec<u32>,
 }
 
 /// Most vertices of a polygon before clipping (each of the five clip
@@ -119,8 +123,8 @@ pub struct Renderer {
     textures: Vec<MipTexture>,
     /// Static vertices: world position and attributes (u, v, shade in `CamVert` fields).
     world: Vec<CamVert>,
-    tris: Vec<Tri>,
-    polys: Vec<Poly>,
+    /// Triangles first, then polygons.
+    prims: Vec<Poly>,
     poly_verts: Vec<u32>,
     boxg: BoxGeom,
     light: [f32; 3],
@@ -214,9 +218,7 @@ impl Renderer {
             ),
         ];
         let mut world = Vec::new();
-        let mut tris = Vec::new();
-        let mut polys = Vec::new();
-        let mut poly_verts = Vec::new();
+        let mut prims = Prims::default();
         let mut boxg = BoxGeom::default();
         let mut next_surf = 0u32;
         for m in scene.triangle_meshes() {
@@ -261,9 +263,7 @@ impl Renderer {
             next_surf = push_mesh(
                 &m,
                 &mut world,
-                &mut tris,
-                &mut polys,
-                &mut poly_verts,
+                &mut prims,
                 tex,
                 spec.contrast as f32,
                 light,
@@ -289,14 +289,26 @@ impl Renderer {
             &boxg.tris,
             &surfs,
             base,
-            (2, contrast, MOVING_BOX_ID),
-            &mut tris,
-            &mut polys,
-            &mut poly_verts,
+            Material {
+                tex: 2,
+                contrast,
+                id: MOVING_BOX_ID,
+                surf: 0,
+            },
+            &mut prims,
         );
-        if tris.is_empty() && polys.is_empty() {
+        let Prims {
+            tris: mut all,
+            polys,
+            verts: poly_verts,
+        } = prims;
+        all.extend(polys);
+        if all.is_empty() {
             return Err(RenderError::EmptyScene);
         }
+        // At most one setup per primitive, with at most n + 5 edges (each
+        // clip plane adds one vertex).
+        let max_edges: usize = all.iter().map(|p| p.n as usize + 5).sum();
         let (samples, lod_bias) = match scene.acquisition {
             Acquisition::Direct if scene.antialias_samples >= 4 => (4, 0.0),
             Acquisition::Direct => (1, 0.0),
@@ -308,10 +320,9 @@ impl Renderer {
             k,
             textures,
             world,
-            setups: Vec::with_capacity(tris.len() * 2 + polys.len()),
-            edges: Vec::with_capacity(6 * tris.len() + MAX_EDGES * polys.len()),
-            tris,
-            polys,
+            setups: Vec::with_capacity(all.len()),
+            edges: Vec::with_capacity(max_edges),
+            prims: all,
             poly_verts,
             boxg,
             light,
@@ -418,42 +429,8 @@ impl Renderer {
             w: w as i32,
             h: h as i32,
         };
-        for t in &self.tris {
-            let [a, b, cc] = t.v.map(|i| i as usize);
-            let (ca, cb, ccc) = (self.codes[a], self.codes[b], self.codes[cc]);
-            if (ca & cb & ccc) >> 5 != 0 {
-                continue; // entirely outside one image plane or behind the near plane
-            }
-            let clip_mask = (ca | cb | ccc) & 0x1F;
-            if clip_mask == 0 {
-                if let Some(s) = raster::setup(
-                    [&self.cam[a], &self.cam[b], &self.cam[cc]],
-                    &vp,
-                    t.m,
-                    &mut self.edges,
-                ) {
-                    self.setups.push(s);
-                }
-                continue;
-            }
-            let mut poly = [CamVert::default(); MAX_POLY];
-            poly[0] = self.cam[a];
-            poly[1] = self.cam[b];
-            poly[2] = self.cam[cc];
-            let n = clip::clip_polygon(&clip_planes as &[Plane], clip_mask, &mut poly, 3);
-            for i in 1..n.saturating_sub(1) {
-                if let Some(s) = raster::setup(
-                    [&poly[0], &poly[i], &poly[i + 1]],
-                    &vp,
-                    t.m,
-                    &mut self.edges,
-                ) {
-                    self.setups.push(s);
-                }
-            }
-        }
-        for pl in &self.polys {
-            let vs = &self.poly_verts[pl.v0 as usize..(pl.v0 + pl.n) as usize];
+        for pr in &self.prims {
+            let vs = &self.poly_verts[pr.v0 as usize..(pr.v0 + pr.n) as usize];
             let (mut all, mut any) = (u32::MAX, 0u32);
             for &i in vs {
                 all &= self.codes[i as usize];
@@ -462,15 +439,23 @@ impl Renderer {
             if all >> 5 != 0 {
                 continue; // entirely outside one image plane or behind the near plane
             }
+            let clip_mask = any & 0x1F;
+            if clip_mask == 0 && vs.len() == 3 {
+                let [a, b, c] = [0, 1, 2].map(|k| &self.cam[vs[k] as usize]);
+                if let Some(s) = raster::setup([a, b, c], &vp, pr.m, &mut self.edges) {
+                    self.setups.push(s);
+                }
+                continue;
+            }
             let mut poly = [CamVert::default(); MAX_EDGES];
             for (d, &i) in poly.iter_mut().zip(vs) {
                 *d = self.cam[i as usize];
             }
             let mut n = vs.len();
-            if any & 0x1F != 0 {
-                n = clip::clip_polygon(&clip_planes as &[Plane], any & 0x1F, &mut poly, n);
+            if clip_mask != 0 {
+                n = clip::clip_polygon(&clip_planes as &[Plane], clip_mask, &mut poly, n);
             }
-            if let Some(s) = raster::setup_poly(&poly[..n], &vp, pl.m, &mut self.edges) {
+            if let Some(s) = raster::setup_poly(&poly[..n], &vp, pr.m, &mut self.edges) {
                 self.setups.push(s);
             }
         }
@@ -626,9 +611,7 @@ impl Renderer {
 fn push_mesh(
     m: &MeshData,
     world: &mut Vec<CamVert>,
-    tris: &mut Vec<Tri>,
-    polys: &mut Vec<Poly>,
-    poly_verts: &mut Vec<u32>,
+    prims: &mut Prims,
     tex: u8,
     contrast: f32,
     light: [f32; 3],
@@ -668,29 +651,29 @@ fn push_mesh(
         triangles,
         &surfs,
         base,
-        (tex, contrast, m.object_id),
-        tris,
-        polys,
-        poly_verts,
+        Material {
+            tex,
+            contrast,
+            id: m.object_id,
+            surf: 0,
+        },
+        prims,
     );
     next
 }
 
 /// Appends a mesh's triangles (vertex indices offset by `base`) grouped by
 /// surface: a surface whose triangles tile a convex polygon becomes one
-/// [`Poly`], the others stay triangles. `mat` is (texture, contrast, object id).
-#[allow(clippy::too_many_arguments)]
+/// polygon, the others stay triangles. `mat` is their material, its `surf`
+/// replaced by each triangle's surface id.
 fn push_surfaces(
     pos: &[[f32; 3]],
     triangles: &[[u32; 3]],
     surfs: &[u32],
     base: u32,
-    mat: (u8, f32, u16),
-    tris: &mut Vec<Tri>,
-    polys: &mut Vec<Poly>,
-    poly_verts: &mut Vec<u32>,
+    mat: Material,
+    prims: &mut Prims,
 ) {
-    let (tex, contrast, id) = mat;
     let mut done = vec![false; triangles.len()];
     for k in 0..triangles.len() {
         if done[k] {
@@ -701,33 +684,30 @@ fn push_surfaces(
             .collect();
         let group: Vec<[u32; 3]> = members.iter().map(|&i| triangles[i]).collect();
         if let Some(lp) = surface::convex_polygon(pos, &group, MAX_POLY_VERTS) {
-            polys.push(Poly {
-                v0: poly_verts.len() as u32,
+            prims.polys.push(Poly {
+                v0: prims.verts.len() as u32,
                 n: lp.len() as u32,
                 m: Material {
-                    tex,
-                    contrast,
-                    id,
                     surf: surfs[k],
+                    ..mat
                 },
             });
-            poly_verts.extend(lp.iter().map(|&i| i + base));
+            prims.verts.extend(lp.iter().map(|&i| i + base));
             for &i in &members {
                 done[i] = true;
             }
             continue;
         }
         done[k] = true;
-        let t = triangles[k];
-        tris.push(Tri {
-            v: [t[0] + base, t[1] + base, t[2] + base],
+        prims.tris.push(Poly {
+            v0: prims.verts.len() as u32,
+            n: 3,
             m: Material {
-                tex,
-                contrast,
-                id,
                 surf: surfs[k],
+                ..mat
             },
         });
+        prims.verts.extend(triangles[k].map(|i| i + base));
     }
 }
 
