@@ -137,8 +137,10 @@ impl RobotWorld {
         physics.integration_parameters.dt = cfg.physics_dt as Real;
         physics.integration_parameters.num_solver_iterations = cfg.solver_iterations;
         // No continuous collision detection: nothing here moves fast enough
-        // to tunnel (the box slides at centimetres per second), and the CCD
-        // sub-steps cost a broad-phase pass per physics step.
+        // to tunnel (the pulled box moves at most about a centimetre per
+        // step, when its cord first goes taut, against its centimetres of
+        // thickness and the floor's 0.5 m slab), and the CCD sub-steps cost
+        // a broad-phase pass per physics step.
         physics.integration_parameters.max_ccd_substeps = 0;
 
         let options = UrdfLoaderOptions {
