@@ -4,14 +4,15 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn all(c: &mut Criterion) {
-    for mut case in dynservo::bench::cases() {
+    let cases = dynservo::bench::cases().unwrap_or_else(|e| panic!("bench setup: {e}"));
+    for mut case in cases {
         let id = case.id();
         let mut g = c.benchmark_group(case.group);
         if case.group == "scenario" {
             g.sample_size(10);
         }
         g.bench_function(id.trim_start_matches(&format!("{}/", case.group)), |b| {
-            b.iter(|| (case.run)())
+            b.iter(|| (case.run)().unwrap_or_else(|e| panic!("{e}")))
         });
         g.finish();
     }

@@ -10,6 +10,7 @@
 
 pub mod bench;
 pub mod camera;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod control;
 pub mod detect;
@@ -17,10 +18,12 @@ pub mod error;
 pub mod image;
 pub mod motion;
 pub mod observation;
+#[cfg(feature = "rerun")]
 pub mod record;
 pub mod render;
 pub mod robot;
 pub mod run;
 pub mod scenario;
 pub mod scene;
+pub mod servo;
 pub mod world;

@@ -2,7 +2,6 @@
 
 use super::Case;
 use crate::camera::Intrinsics;
-use crate::control::Law;
 use crate::image::GrayImage;
 use crate::motion::synth::{affine_pair, PairOptions, Texture};
 use crate::motion::{smooth, Estimator, EstimatorConfig, Method};
@@ -12,20 +11,37 @@ use crate::scene::{default_camera_pose, Scene, SceneConfig};
 
 const SIZES: [(usize, usize); 3] = [(182, 128), (320, 240), (640, 480)];
 
-fn pair(k: &Intrinsics) -> (GrayImage, GrayImage) {
+/// A setup step's error, naming the step.
+fn setup<T, E: std::fmt::Display>(what: &str, r: Result<T, E>) -> Result<T, String> {
+    r.map_err(|e| format!("{what}: {e}"))
+}
+
+/// A timed call's error, as text.
+fn ok<T, E: std::fmt::Display>(r: Result<T, E>) -> Result<(), String> {
+    r.map(|_| ()).map_err(|e| e.to_string())
+}
+
+fn camera(w: usize, h: usize) -> Result<Intrinsics, String> {
+    setup("camera", Intrinsics::from_hfov(w, h, 35f64.to_radians()))
+}
+
+fn pair(k: &Intrinsics) -> Result<(GrayImage, GrayImage), String> {
     let a = AffineParams([0.5 / k.fx, 0.002, 0.001, -0.3 / k.fx, -0.001, 0.002]);
     let opt = PairOptions {
         noise_sigma: 1.0,
         noise_seed: 7,
         ..PairOptions::default()
     };
-    affine_pair(k, &Texture::standard(1), &a, &opt).expect("synthetic pair")
+    setup(
+        "synthetic pair",
+        affine_pair(k, &Texture::standard(1), &a, &opt).ok_or("the motion is not invertible"),
+    )
 }
 
-fn motion_cases(out: &mut Vec<Case>) {
+fn motion_cases(out: &mut Vec<Case>) -> Result<(), String> {
     for (w, h) in SIZES {
-        let k = Intrinsics::from_hfov(w, h, 35f64.to_radians()).expect("camera");
-        let (f0, f1) = pair(&k);
+        let k = camera(w, h)?;
+        let (f0, f1) = pair(&k)?;
         let (a0, a1) = (f0.clone(), f1.clone());
         let mut sm = smooth::Smoother::new();
         let (mut s0, mut s1) = (GrayImage::default(), GrayImage::default());
@@ -37,6 +53,7 @@ fn motion_cases(out: &mut Vec<Case>) {
             run: Box::new(move || {
                 sm.smooth(&a0, &mut s0);
                 sm.smooth(&a1, &mut s1);
+                Ok(())
             }),
         });
         for (method, name, target) in [
@@ -56,26 +73,25 @@ fn motion_cases(out: &mut Vec<Case>) {
                 method,
                 ..EstimatorConfig::default()
             };
-            let mut est = Estimator::new(k, cfg).expect("estimator");
+            let mut est = setup("estimator", Estimator::new(k, cfg))?;
             let (b0, b1) = (f0.clone(), f1.clone());
             out.push(Case {
                 group: "motion",
                 name: name.into(),
                 size: Some((w, h)),
                 target_ms: if (w, h) == (320, 240) { target } else { None },
-                run: Box::new(move || {
-                    let _ = est.estimate(&b0, &b1, 1.0, PanTilt::ZERO);
-                }),
+                run: Box::new(move || ok(est.estimate(&b0, &b1, 1.0, PanTilt::ZERO))),
             });
         }
     }
+    Ok(())
 }
 
-fn render_cases(out: &mut Vec<Case>) {
-    let scene = Scene::from_config(&SceneConfig::default()).expect("default scene");
+fn render_cases(out: &mut Vec<Case>) -> Result<(), String> {
+    let scene = setup("default scene", Scene::from_config(&SceneConfig::default()))?;
     for ((w, h), target) in [((182, 128), 0.3), ((640, 480), 3.0)] {
-        let k = Intrinsics::from_hfov(w, h, 35f64.to_radians()).expect("camera");
-        let mut r = Renderer::new(k, &scene).expect("renderer");
+        let k = camera(w, h)?;
+        let mut r = setup("renderer", Renderer::new(k, &scene))?;
         let mut f = Frame::new(&k);
         let pose = default_camera_pose();
         out.push(Case {
@@ -83,36 +99,25 @@ fn render_cases(out: &mut Vec<Case>) {
             name: "default cluttered scene".into(),
             size: Some((w, h)),
             target_ms: Some(target),
-            run: Box::new(move || {
-                let _ = r.render(&pose, None, &mut f);
-            }),
+            run: Box::new(move || ok(r.render(&pose, None, &mut f))),
         });
     }
+    Ok(())
 }
 
-fn detection_cases(out: &mut Vec<Case>) {
+fn detection_cases(out: &mut Vec<Case>) -> Result<(), String> {
     use crate::detect::sweep::{default_scene_renderer, render_pair, PairSpec};
     use crate::detect::{DetectionConfig, Detector};
-    let Ok((scene, mut r)) = default_scene_renderer() else {
-        return;
-    };
+    let (scene, mut r) = setup("detection scene", default_scene_renderer())?;
     let spec = PairSpec::default();
-    let Ok(pair) = render_pair(&mut r, &scene, &spec) else {
-        return;
-    };
+    let pair = setup("detection pair", render_pair(&mut r, &scene, &spec))?;
     let k = *r.intrinsics();
-    let Ok(mut est) = Estimator::new(k, EstimatorConfig::default()) else {
-        return;
-    };
-    if est
-        .estimate(&pair.f0, &pair.f1, spec.frame_interval, PanTilt::ZERO)
-        .is_err()
-    {
-        return;
-    }
-    let Ok(mut det) = Detector::new(k, DetectionConfig::default()) else {
-        return;
-    };
+    let mut est = setup("estimator", Estimator::new(k, EstimatorConfig::default()))?;
+    setup(
+        "estimate of the detection pair",
+        est.estimate(&pair.f0, &pair.f1, spec.frame_interval, PanTilt::ZERO),
+    )?;
+    let mut det = setup("detector", Detector::new(k, DetectionConfig::default()))?;
     let centre = crate::camera::FocalPoint::new(0.0, 0.0);
     let dt = spec.frame_interval;
     out.push(Case {
@@ -120,25 +125,19 @@ fn detection_cases(out: &mut Vec<Case>) {
         name: "detection from the estimator's derivatives (rendered pair, pulled box)".into(),
         size: Some((k.width, k.height)),
         target_ms: Some(0.5),
-        run: Box::new(move || {
-            let _ = det.detect_with_derivatives(est.derivatives(), dt, centre);
-        }),
+        run: Box::new(move || ok(det.detect_with_derivatives(est.derivatives(), dt, centre))),
     });
+    Ok(())
 }
 
-fn robot_cases(out: &mut Vec<Case>) {
-    let Ok(loaded) = crate::scenario::load("robot-vel22-discrete") else {
-        return;
+fn robot_cases(out: &mut Vec<Case>) -> Result<(), String> {
+    let loaded = setup("scenario", crate::scenario::load("robot-vel22-discrete"))?;
+    let (v, world) = setup("scenario", crate::run::prepare(loaded))?;
+    let crate::run::BuiltWorld::Robot(mut exp) = world else {
+        return Err("robot-vel22-discrete is not a robot scenario".into());
     };
-    let sc = loaded.scenario.clone();
-    let Ok(k) = sc.camera.intrinsics() else {
-        return;
-    };
-    let Ok(law) = Law::new(&sc.law) else { return };
-    let Ok(mut exp) = crate::run::robot_experiment(&loaded, k) else {
-        return;
-    };
-    let mut rot = PanTilt::ZERO;
+    let k = v.camera();
+    let mut lp = crate::servo::ControlLoop::new(v.law(), &v.scenario().control);
     let mut i = 0;
     out.push(Case {
         group: "robot",
@@ -146,22 +145,22 @@ fn robot_cases(out: &mut Vec<Case>) {
         size: Some((k.width, k.height)),
         target_ms: Some(1.0),
         run: Box::new(move || {
-            // Back to the start pose before the camera reaches the floor
-            // (cheap: rebuilding the experiment would bake its textures
-            // inside the timed call).
-            if i % 40 == 0 && i > 0 && exp.restart_arm().is_ok() {
-                rot = PanTilt::ZERO;
+            // Back to the start pose every 40 ticks, before the camera
+            // reaches the floor (cheap: rebuilding the experiment would bake
+            // its textures inside the timed call).
+            if i % 40 == 0 && i > 0 {
+                ok(exp.restart_arm())?;
+                lp.restart();
             }
-            let _ = exp.iterate(i, &law, &mut rot, None);
             i += 1;
+            ok(lp.tick(exp.as_mut(), &mut ()))
         }),
     });
+    Ok(())
 }
 
-fn scenario_case(out: &mut Vec<Case>, name: &'static str, target: f64) {
-    let Ok(loaded) = crate::scenario::load(name) else {
-        return;
-    };
+fn scenario_case(out: &mut Vec<Case>, name: &'static str, target: f64) -> Result<(), String> {
+    let loaded = setup("scenario", crate::scenario::load(name))?;
     let dir = std::env::temp_dir().join(format!("dynservo-bench-{}", std::process::id()));
     out.push(Case {
         group: "scenario",
@@ -173,19 +172,20 @@ fn scenario_case(out: &mut Vec<Case>, name: &'static str, target: f64) {
                 out: Some(dir.join(format!("{name}.rrd"))),
                 ..Default::default()
             };
-            let _ = crate::run::run_scenario(&loaded, &opts, |_| {});
+            ok(crate::run::run_scenario(&loaded, &opts, |_| {}))
         }),
     });
+    Ok(())
 }
 
-/// Every benchmark case, in table order.
-pub fn cases() -> Vec<Case> {
+/// Every benchmark case, in table order; the first setup step that fails.
+pub fn cases() -> Result<Vec<Case>, String> {
     let mut out = Vec::new();
-    motion_cases(&mut out);
-    render_cases(&mut out);
-    detection_cases(&mut out);
-    robot_cases(&mut out);
-    scenario_case(&mut out, "paper-fig10-vel22", 1000.0);
-    scenario_case(&mut out, "robot-vel22-discrete", 2000.0);
-    out
+    motion_cases(&mut out)?;
+    render_cases(&mut out)?;
+    detection_cases(&mut out)?;
+    robot_cases(&mut out)?;
+    scenario_case(&mut out, "paper-fig10-vel22", 1000.0)?;
+    scenario_case(&mut out, "robot-vel22-discrete", 2000.0)?;
+    Ok(out)
 }

@@ -20,8 +20,9 @@ pub struct Case {
     pub size: Option<(usize, usize)>,
     /// The target from the issues, ms (for the table).
     pub target_ms: Option<f64>,
-    /// One unit of work.
-    pub run: Box<dyn FnMut()>,
+    /// One unit of work; an error stops the bench (a failing stage must not
+    /// look fast).
+    pub run: Box<dyn FnMut() -> Result<(), String>>,
 }
 
 impl Case {
@@ -34,33 +35,35 @@ impl Case {
     }
 }
 
-/// Median and minimum wall time of `reps` calls after `warmup` calls, ms.
-pub fn time_case(case: &mut Case, warmup: usize, reps: usize) -> (f64, f64) {
+/// Median and minimum wall time of `reps` calls after `warmup` calls, ms;
+/// the first failing call's error, naming the case.
+pub fn time_case(case: &mut Case, warmup: usize, reps: usize) -> Result<(f64, f64), String> {
+    let id = case.id();
+    let fail = |e: String| format!("{id}: {e}");
     for _ in 0..warmup {
-        (case.run)();
+        (case.run)().map_err(fail)?;
     }
-    let mut t: Vec<f64> = (0..reps.max(1))
-        .map(|_| {
-            let s = Instant::now();
-            (case.run)();
-            s.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
+    let mut t = Vec::with_capacity(reps.max(1));
+    for _ in 0..reps.max(1) {
+        let s = Instant::now();
+        (case.run)().map_err(fail)?;
+        t.push(s.elapsed().as_secs_f64() * 1e3);
+    }
     t.sort_by(f64::total_cmp);
-    (t[t.len() / 2], t[0])
+    Ok((t[t.len() / 2], t[0]))
 }
 
-/// Prints the table of `dynservo bench`.
-pub fn print_table(quick: bool) {
+/// Prints the table of `dynservo bench`; stops at the first case that fails.
+pub fn print_table(quick: bool) -> Result<(), String> {
     let (warmup, reps) = if quick { (2, 10) } else { (10, 100) };
     println!("| group | case | image | median ms | min ms | target ms |");
     println!("|---|---|---|---:|---:|---:|");
-    for mut c in cases() {
+    for mut c in cases()? {
         let heavy = c.group == "scenario";
         let (m, lo) = if heavy {
-            time_case(&mut c, 1, if quick { 2 } else { 5 })
+            time_case(&mut c, 1, if quick { 2 } else { 5 })?
         } else {
-            time_case(&mut c, warmup, reps)
+            time_case(&mut c, warmup, reps)?
         };
         let size = c.size.map_or("-".to_string(), |(w, h)| format!("{w}×{h}"));
         let target = c.target_ms.map_or("-".to_string(), |t| format!("≤ {t}"));
@@ -69,4 +72,5 @@ pub fn print_table(quick: bool) {
             c.group, c.name
         );
     }
+    Ok(())
 }

@@ -4,7 +4,6 @@
 use super::args::EstimateArgs;
 use crate::camera::Intrinsics;
 use crate::motion::{estimate_files, Method};
-use crate::observation::PanTilt;
 use crate::run::RunError;
 use crate::scenario::{self, InputError, WorldKind};
 use std::path::Path;
@@ -66,27 +65,18 @@ pub fn render(scenario_name: &str, out: &Path, frame: u32) -> Result<(), RunErro
             "field `scenario.world`: `render` needs a robot-world scenario (it has a scene)",
         ));
     }
-    std::fs::File::create(out)
-        .map_err(|e| input(&out.display().to_string(), format!("cannot write PNG: {e}")))?;
-    let camera = sc.camera.intrinsics().map_err(|e| {
-        RunError::Input(InputError::from_field(
+    let (v, world) = crate::run::prepare(loaded.clone())?;
+    let crate::run::BuiltWorld::Robot(mut exp) = world else {
+        return Err(input(
             &loaded.source,
-            &loaded.text,
-            &e.in_section("camera"),
-        ))
-    })?;
-    let law = crate::control::Law::new(&sc.law).map_err(|e| {
-        RunError::Input(InputError::from_field(
-            &loaded.source,
-            &loaded.text,
-            &e.in_section("law"),
-        ))
-    })?;
-    let mut exp = crate::run::robot_experiment(&loaded, camera)?;
-    let mut rotation = PanTilt::ZERO;
-    for k in 0..=frame {
-        exp.iterate(k, &law, &mut rotation, None)
-            .map_err(|e| RunError::Failed(format!("robot run failed: {e}")))?;
+            "`render` needs a robot-world scenario",
+        ));
+    };
+    let camera = v.camera();
+    let mut lp = crate::servo::ControlLoop::new(v.law(), &v.scenario().control);
+    for _ in 0..=frame {
+        lp.tick(exp.as_mut(), &mut ())
+            .map_err(|e| RunError::Failed(e.0))?;
     }
     crate::motion::io::write_png_gray(out, &exp.frames()[0].gray)
         .map_err(|e| input(&e.path.display().to_string(), e.message))?;

@@ -49,7 +49,10 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
         Command::Run(a) => run(&a),
         Command::Validate { scenario } => {
             let loaded = scenario::load(&scenario)?;
-            println!("{}: ok ({})", loaded.source, loaded.scenario.scenario.name);
+            // Exactly the checks `run` makes before it writes anything.
+            let (v, world) = crate::run::prepare(loaded)?;
+            drop(world);
+            println!("{}: ok ({})", v.loaded().source, v.scenario().scenario.name);
             Ok(())
         }
         Command::Show { scenario } => {
@@ -64,8 +67,7 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             frame,
         } => estimate::render(&scenario, &out, frame),
         Command::Bench { quick } => {
-            crate::bench::print_table(quick);
-            Ok(())
+            crate::bench::print_table(quick).map_err(|e| RunError::Failed(format!("bench: {e}")))
         }
         Command::Inspect { recording } => {
             let ins = crate::record::inspect::read(Path::new(&recording))
@@ -83,6 +85,7 @@ fn run(a: &RunArgs) -> Result<(), RunError> {
         csv: a.csv.clone(),
         json: a.json.clone(),
         spawn: a.spawn,
+        no_recording: false,
     };
     let quiet = a.quiet;
     let summary = run_scenario(&loaded, &opts, |w| eprintln!("warning: {w}"))?;

@@ -55,6 +55,28 @@ pub fn control(
     })
 }
 
+/// The angular-acceleration law (Eq. 18) as a registered [`super::ControlLaw`].
+#[derive(Debug, Clone, Copy)]
+pub struct AccelLaw;
+
+impl super::ControlLaw for AccelLaw {
+    const NAME: &'static str = "accel";
+    const EQUATION: &'static str = "Eq. 18";
+    const NEEDS: crate::observation::ObservationKind = crate::observation::ObservationKind::Affine;
+
+    fn compute(
+        p: &super::LawParams,
+        obs: &crate::observation::Observation,
+        current: PanTilt,
+    ) -> Result<LawOutput, Degeneracy> {
+        let _ = current;
+        match obs {
+            crate::observation::Observation::Affine(a) => control(a, current, p.lambda),
+            _ => Err(super::wrong(Self::NAME)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -53,6 +53,28 @@ pub fn control(
     })
 }
 
+/// The FOE law (Eq. 8) as a registered [`super::ControlLaw`].
+#[derive(Debug, Clone, Copy)]
+pub struct FoeLaw;
+
+impl super::ControlLaw for FoeLaw {
+    const NAME: &'static str = "foe";
+    const EQUATION: &'static str = "Eq. 8";
+    const NEEDS: crate::observation::ObservationKind = crate::observation::ObservationKind::Foe;
+
+    fn compute(
+        p: &super::LawParams,
+        obs: &crate::observation::Observation,
+        current: PanTilt,
+    ) -> Result<LawOutput, Degeneracy> {
+        let _ = current;
+        match obs {
+            crate::observation::Observation::Foe(f) => control(f, p.target, p.lambda),
+            _ => Err(super::wrong(Self::NAME)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -64,7 +86,7 @@ mod tests {
 
     /// `T` after rotating the camera by `(A, B)` for `h` (exact, Eq. 14).
     fn rotate(t: [f64; 3], w: PanTilt, h: f64) -> [f64; 3] {
-        crate::world::kinematic::rotate_translation(t, w, h)
+        crate::world::rotate_translation(t, w, h)
     }
 
     #[test]

@@ -1,10 +1,12 @@
-//! The report's four alignment laws, one file each.
+//! The report's four alignment laws, one file each, behind one trait.
 //!
-//! Every law maps an [`Observation`] (and, for the acceleration law, its own
-//! integrated rotation state) to a pan/tilt [`Command`]. A law does not know
-//! whether its observation is exact (the kinematic world, §6.1) or measured
-//! from images (§4.1, §5.3): the kinematic simulation and the robot loop call
-//! exactly this code.
+//! Every law implements [`ControlLaw`]: it declares the observation it needs
+//! ([`ControlLaw::NEEDS`], checked against the scenario's world and estimator
+//! before a run starts) and maps an [`Observation`] (and, for the
+//! acceleration law, the rotation being applied) to a pan/tilt [`Command`].
+//! A law does not know whether its observation is exact (the kinematic world,
+//! §6.1) or measured from images (§4.1, §5.3): the kinematic simulation and
+//! the robot loop call exactly this code, through [`crate::servo::ControlLoop`].
 //!
 //! | law | file | equation | observation | output |
 //! |-----|------|----------|-------------|--------|
@@ -12,6 +14,9 @@
 //! | [`LawKind::Accel`] | `accel.rs` | Eq. 18 | a1…a6 | angular acceleration |
 //! | [`LawKind::Vel20`] | `vel20.rs` | Eq. 20 | a1…a6 | angular velocity |
 //! | [`LawKind::Vel22`] | `vel22.rs` | Eq. 22 | a1…a6 + rotation during observation | angular velocity |
+//!
+//! Adding a law: one file with a unit struct implementing [`ControlLaw`],
+//! plus one line in the [`laws!`] registration below (docs/ARCHITECTURE.md).
 
 pub mod accel;
 pub mod foe;
@@ -20,38 +25,96 @@ pub mod vel22;
 
 use crate::camera::FocalPoint;
 use crate::error::{positive, FieldError};
-use crate::observation::{Degeneracy, Observation, PanTilt};
+use crate::observation::{Degeneracy, Observation, ObservationKind, PanTilt};
 use serde::{Deserialize, Serialize};
 
-/// Which control law a scenario uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LawKind {
-    /// FOE law, Eq. 8.
-    Foe,
-    /// Angular-acceleration law on a1, a4, Eq. 18 (rejected by the authors).
-    Accel,
-    /// Angular-velocity law on a1, a4, Eq. 20.
-    Vel20,
-    /// Angular-velocity law on U/Z0, V/Z0, Eq. 22.
-    Vel22,
+/// A control law of the alignment task, ViSP-style: the law sees the world
+/// only through the observation it declares.
+pub trait ControlLaw {
+    /// The name used in scenario files, outputs and `--law` (lower case).
+    const NAME: &'static str;
+    /// The report's equation, for listings and recordings.
+    const EQUATION: &'static str;
+    /// The observation the law needs.
+    const NEEDS: ObservationKind;
+    /// The command for one observation. `current` is the angular velocity
+    /// being applied now. A degenerate observation is an error value, never
+    /// a NaN command.
+    fn compute(
+        params: &LawParams,
+        obs: &Observation,
+        current: PanTilt,
+    ) -> Result<LawOutput, Degeneracy>;
 }
 
-impl LawKind {
-    /// The name used in scenario files and outputs.
-    pub fn name(&self) -> &'static str {
-        match self {
-            LawKind::Foe => "foe",
-            LawKind::Accel => "accel",
-            LawKind::Vel20 => "vel20",
-            LawKind::Vel22 => "vel22",
-        }
-    }
+/// The gains of a configured law (from `[law]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawParams {
+    /// Gain λ > 0 of `ė = −λ e`.
+    pub lambda: f64,
+    /// Target FOE `(x*, y*)` (FOE law).
+    pub target: FocalPoint,
+}
 
-    /// Whether the law consumes FOE observations (otherwise affine ones).
-    pub fn uses_foe(&self) -> bool {
-        matches!(self, LawKind::Foe)
-    }
+/// The registration of every law: `Variant => file::Type`. Generates
+/// [`LawKind`] (the closed choice of scenario files and the command line) and
+/// its dispatch to the [`ControlLaw`] implementations.
+macro_rules! laws {
+    ($($(#[$doc:meta])* $variant:ident => $law:ty,)*) => {
+        /// Which control law a scenario uses (one variant per registered law).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[serde(rename_all = "lowercase")]
+        pub enum LawKind {
+            $($(#[$doc])* $variant,)*
+        }
+
+        impl LawKind {
+            /// Every registered law, in listing order.
+            pub const ALL: &'static [LawKind] = &[$(LawKind::$variant,)*];
+
+            /// The name used in scenario files and outputs.
+            pub fn name(&self) -> &'static str {
+                match self { $(LawKind::$variant => <$law as ControlLaw>::NAME,)* }
+            }
+
+            /// The report's equation.
+            pub fn equation(&self) -> &'static str {
+                match self { $(LawKind::$variant => <$law as ControlLaw>::EQUATION,)* }
+            }
+
+            /// The observation the law needs.
+            pub fn needs(&self) -> ObservationKind {
+                match self { $(LawKind::$variant => <$law as ControlLaw>::NEEDS,)* }
+            }
+
+            fn compute(
+                &self,
+                p: &LawParams,
+                obs: &Observation,
+                current: PanTilt,
+            ) -> Result<LawOutput, Degeneracy> {
+                match self {
+                    $(LawKind::$variant => <$law as ControlLaw>::compute(p, obs, current),)*
+                }
+            }
+        }
+    };
+}
+
+laws! {
+    /// FOE law, Eq. 8.
+    Foe => foe::FoeLaw,
+    /// Angular-acceleration law on a1, a4, Eq. 18 (rejected by the authors).
+    Accel => accel::AccelLaw,
+    /// Angular-velocity law on a1, a4, Eq. 20.
+    Vel20 => vel20::Vel20Law,
+    /// Angular-velocity law on U/Z0, V/Z0, Eq. 22.
+    Vel22 => vel22::Vel22Law,
+}
+
+/// The observation a law refuses: not of the kind it declared.
+pub(crate) fn wrong(law: &'static str) -> Degeneracy {
+    Degeneracy::WrongObservation { law }
 }
 
 /// The `[law]` section of a scenario.
@@ -124,8 +187,7 @@ impl LawOutput {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Law {
     kind: LawKind,
-    lambda: f64,
-    target: FocalPoint,
+    params: LawParams,
 }
 
 impl Law {
@@ -134,8 +196,10 @@ impl Law {
         cfg.validate()?;
         Ok(Self {
             kind: cfg.name,
-            lambda: cfg.lambda,
-            target: FocalPoint::new(cfg.target[0], cfg.target[1]),
+            params: LawParams {
+                lambda: cfg.lambda,
+                target: FocalPoint::new(cfg.target[0], cfg.target[1]),
+            },
         })
     }
 
@@ -146,7 +210,7 @@ impl Law {
 
     /// The gain λ.
     pub fn lambda(&self) -> f64 {
-        self.lambda
+        self.params.lambda
     }
 
     /// Computes the command for one observation. `current` is the angular
@@ -154,13 +218,10 @@ impl Law {
     /// other laws ignore it). A degenerate observation is an error value, never
     /// a NaN command.
     pub fn compute(&self, obs: &Observation, current: PanTilt) -> Result<LawOutput, Degeneracy> {
-        let out = match (self.kind, obs) {
-            (LawKind::Foe, Observation::Foe(f)) => foe::control(f, self.target, self.lambda)?,
-            (LawKind::Accel, Observation::Affine(a)) => accel::control(a, current, self.lambda)?,
-            (LawKind::Vel20, Observation::Affine(a)) => vel20::control(a, self.lambda)?,
-            (LawKind::Vel22, Observation::Affine(a)) => vel22::control(a, self.lambda)?,
-            (kind, _) => return Err(Degeneracy::WrongObservation { law: kind.name() }),
-        };
+        if !self.kind.needs().satisfied_by(obs.kind()) {
+            return Err(wrong(self.kind.name()));
+        }
+        let out = self.kind.compute(&self.params, obs, current)?;
         let (Command::Velocity(w) | Command::Acceleration(w)) = out.command;
         if !w.is_finite() || !out.task.iter().all(|v| v.is_finite()) {
             return Err(Degeneracy::NonFinite {
@@ -174,6 +235,39 @@ impl Law {
 /// The common form of Eqs. 20 and 22: `(A, B)ᵀ = ½ [[0, −τc], [τc, 0]] r`.
 pub(crate) fn half_tau_rotation(tau: f64, r: [f64; 2]) -> PanTilt {
     PanTilt::new(0.5 * (-tau * r[1]), 0.5 * (tau * r[0]))
+}
+
+#[cfg(test)]
+mod registry_tests {
+    use super::*;
+
+    #[test]
+    fn serde_names_are_the_registered_names() {
+        for k in LawKind::ALL {
+            let v: LawKind = serde_json::from_value(serde_json::json!(k.name())).unwrap();
+            assert_eq!(v, *k);
+            assert!(k.equation().starts_with("Eq. "), "{}", k.equation());
+        }
+        assert_eq!(LawKind::ALL.len(), 4);
+    }
+
+    #[test]
+    fn a_law_refuses_the_wrong_observation() {
+        let law = Law::new(&LawConfig {
+            name: LawKind::Vel22,
+            lambda: 1.0,
+            target: [0.0, 0.0],
+        })
+        .unwrap();
+        let obs = Observation::Foe(crate::observation::FoeObservation {
+            foe: FocalPoint::new(0.1, 0.0),
+            outside: false,
+        });
+        assert_eq!(
+            law.compute(&obs, PanTilt::ZERO),
+            Err(Degeneracy::WrongObservation { law: "vel22" })
+        );
+    }
 }
 
 /// `1/τc` from an affine observation (Eq. 17), checked positive and finite:

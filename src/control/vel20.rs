@@ -34,6 +34,28 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     })
 }
 
+/// The angular-velocity law on a1, a4 (Eq. 20) as a registered [`super::ControlLaw`].
+#[derive(Debug, Clone, Copy)]
+pub struct Vel20Law;
+
+impl super::ControlLaw for Vel20Law {
+    const NAME: &'static str = "vel20";
+    const EQUATION: &'static str = "Eq. 20";
+    const NEEDS: crate::observation::ObservationKind = crate::observation::ObservationKind::Affine;
+
+    fn compute(
+        p: &super::LawParams,
+        obs: &crate::observation::Observation,
+        current: crate::observation::PanTilt,
+    ) -> Result<LawOutput, Degeneracy> {
+        let _ = current;
+        match obs {
+            crate::observation::Observation::Affine(a) => control(a, p.lambda),
+            _ => Err(super::wrong(Self::NAME)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -39,6 +39,29 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     })
 }
 
+/// The angular-velocity law on U/Z0, V/Z0 (Eq. 22) as a registered [`super::ControlLaw`].
+#[derive(Debug, Clone, Copy)]
+pub struct Vel22Law;
+
+impl super::ControlLaw for Vel22Law {
+    const NAME: &'static str = "vel22";
+    const EQUATION: &'static str = "Eq. 22";
+    const NEEDS: crate::observation::ObservationKind =
+        crate::observation::ObservationKind::AffineWithRotation;
+
+    fn compute(
+        p: &super::LawParams,
+        obs: &crate::observation::Observation,
+        current: crate::observation::PanTilt,
+    ) -> Result<LawOutput, Degeneracy> {
+        let _ = current;
+        match obs {
+            crate::observation::Observation::Affine(a) => control(a, p.lambda),
+            _ => Err(super::wrong(Self::NAME)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -131,6 +131,55 @@ pub enum Observation {
     Affine(AffineObservation),
 }
 
+impl Observation {
+    /// The kind of feature this observation carries. An affine observation
+    /// always carries the rotation applied while it was taken, so it serves
+    /// both [`ObservationKind::Affine`] and
+    /// [`ObservationKind::AffineWithRotation`].
+    pub fn kind(&self) -> ObservationKind {
+        match self {
+            Observation::Foe(_) => ObservationKind::Foe,
+            Observation::Affine(_) => ObservationKind::AffineWithRotation,
+        }
+    }
+}
+
+/// The visual feature a control law needs, declared by the law
+/// ([`crate::control::ControlLaw::NEEDS`]) and checked against what the
+/// scenario's world and estimator deliver before a run starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObservationKind {
+    /// The focus of expansion (§4, Eq. 8).
+    Foe,
+    /// The affine parameters a1…a6 (Eq. 11).
+    Affine,
+    /// The affine parameters and the rotation `(A_obs, B_obs)` present while
+    /// they were observed (Eq. 22 needs it for `U_z = −a1 − B`, `V_z = −a4 + A`).
+    AffineWithRotation,
+}
+
+impl ObservationKind {
+    /// Whether an observation of kind `have` satisfies a law needing `self`.
+    pub fn satisfied_by(self, have: ObservationKind) -> bool {
+        match self {
+            ObservationKind::Foe => have == ObservationKind::Foe,
+            ObservationKind::Affine => have != ObservationKind::Foe,
+            ObservationKind::AffineWithRotation => have == ObservationKind::AffineWithRotation,
+        }
+    }
+
+    /// A short name for messages.
+    pub fn describe(self) -> &'static str {
+        match self {
+            ObservationKind::Foe => "the focus of expansion",
+            ObservationKind::Affine => "the affine parameters a1…a6",
+            ObservationKind::AffineWithRotation => {
+                "the affine parameters a1…a6 and the rotation during the observation"
+            }
+        }
+    }
+}
+
 /// A numerical degeneracy: a typed outcome instead of NaN.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Degeneracy {

@@ -16,18 +16,27 @@
 //!
 //! A blueprint lays out the report's four plots (translation, rotation, task
 //! function, angle). [`inspect`] reads a recording back with rerun's own
-//! decoder.
+//! decoder. [`RecordingSink`] is the [`crate::servo::Sink`] that writes a run.
+//!
+//! The file is written under a temporary name beside the target and renamed
+//! when the run completes: a failed run leaves no recording behind. The
+//! recording id is derived from the scenario's name and seed, and the
+//! recording's start time is fixed (not the wall clock), so that the store
+//! is identified the same way on every run of a scenario.
 
 pub mod inspect;
 mod layout;
+mod sink;
 mod world3d;
 
-use crate::world::TickRecord;
+use crate::servo::TickRecord;
 use rerun::RecordingStream;
+use std::cell::RefCell;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 pub use layout::blueprint;
+pub use sink::RecordingSink;
 
 /// Why a recording could not be written.
 #[derive(Debug)]
@@ -150,13 +159,32 @@ const SERIES: &[Series] = &[
 pub struct Recorder {
     rec: RecordingStream,
     path: PathBuf,
+    /// Where the stream writes until [`Recorder::finish`] renames it.
+    partial: PathBuf,
+    committed: bool,
+    /// The first logging error, reported once as a warning.
+    first_error: RefCell<Option<String>>,
+}
+
+/// The temporary name a recording is written under: `.NAME.partial` beside it.
+fn partial_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording.rrd".into());
+    path.with_file_name(format!(".{name}.partial"))
 }
 
 impl Recorder {
     /// Opens `path` for writing (creating parent directories) and, with
     /// `spawn`, also streams to a Rerun viewer started for the purpose.
-    /// Returns the recorder and a warning when spawning failed.
-    pub fn create(path: &Path, spawn: bool) -> Result<(Self, Option<String>), RecordError> {
+    /// `recording_id` names the store (derive it from the scenario's name
+    /// and seed). Returns the recorder and a warning when spawning failed.
+    pub fn create(
+        path: &Path,
+        recording_id: &str,
+        spawn: bool,
+    ) -> Result<(Self, Option<String>), RecordError> {
         let err = |m: String| RecordError {
             path: path.to_path_buf(),
             message: m,
@@ -165,14 +193,18 @@ impl Recorder {
             std::fs::create_dir_all(dir)
                 .map_err(|e| err(format!("cannot create directory: {e}")))?;
         }
+        let partial = partial_path(path);
         // Fail early and clearly when the file cannot be written.
-        std::fs::File::create(path).map_err(|e| err(format!("cannot write recording: {e}")))?;
-        let builder = rerun::RecordingStreamBuilder::new("dynservo");
+        std::fs::File::create(&partial).map_err(|e| err(format!("cannot write recording: {e}")))?;
+        let builder = rerun::RecordingStreamBuilder::new("dynservo")
+            .recording_id(recording_id)
+            .recording_started(rerun::datatypes::TimeInt(0));
         let mut warning = None;
         let rec = if spawn {
             match rerun::spawn(&rerun::SpawnOptions::default()) {
                 Ok(_) => {
-                    let file = rerun::sink::FileSink::new(path).map_err(|e| err(e.to_string()))?;
+                    let file =
+                        rerun::sink::FileSink::new(&partial).map_err(|e| err(e.to_string()))?;
                     builder
                         .set_sinks((rerun::sink::GrpcSink::default(), file))
                         .map_err(|e| err(e.to_string()))?
@@ -181,18 +213,45 @@ impl Recorder {
                     warning = Some(format!(
                         "could not spawn a Rerun viewer ({e}); writing the file only"
                     ));
-                    builder.save(path).map_err(|e| err(e.to_string()))?
+                    builder.save(&partial).map_err(|e| err(e.to_string()))?
                 }
             }
         } else {
-            builder.save(path).map_err(|e| err(e.to_string()))?
+            builder.save(&partial).map_err(|e| err(e.to_string()))?
         };
         let me = Self {
             rec,
             path: path.to_path_buf(),
+            partial,
+            committed: false,
+            first_error: RefCell::new(None),
         };
         me.log_series_styles();
         Ok((me, warning))
+    }
+
+    /// Keeps the first error of a logging call (later ones are the same
+    /// failure again); [`Recorder::finish`] reports it once.
+    fn note<T>(&self, r: rerun::RecordingStreamResult<T>) {
+        if let Err(e) = r {
+            self.first_error
+                .borrow_mut()
+                .get_or_insert_with(|| e.to_string());
+        }
+    }
+
+    /// Logs `what` at `path` at the current time, keeping any error.
+    pub(crate) fn log(&self, path: impl Into<rerun::EntityPath>, what: &impl rerun::AsComponents) {
+        self.note(self.rec.log(path, what));
+    }
+
+    /// Logs `what` at `path` as static data, keeping any error.
+    pub(crate) fn log_static(
+        &self,
+        path: impl Into<rerun::EntityPath>,
+        what: &impl rerun::AsComponents,
+    ) {
+        self.note(self.rec.log_static(path, what));
     }
 
     /// The underlying stream, for worlds that log more (images, 3D).
@@ -210,21 +269,21 @@ impl Recorder {
             let style = rerun::SeriesLines::new()
                 .with_names([s.name])
                 .with_colors([s.color]);
-            let _ = self.rec.log_static(s.path, &style);
+            self.log_static(s.path, &style);
         }
     }
 
     /// Logs the resolved scenario text and the report-style blueprint.
     pub fn log_scenario(&self, resolved_toml: &str, is_robot: bool) {
         let doc = rerun::TextDocument::new(resolved_toml.to_string());
-        let _ = self.rec.log_static("scenario", &doc);
-        let _ = blueprint(is_robot).send(
+        self.log_static("scenario", &doc);
+        self.note(blueprint(is_robot).send(
             &self.rec,
             rerun::blueprint::BlueprintActivation {
                 make_active: true,
                 make_default: true,
             },
-        );
+        ));
     }
 
     /// Sets both timelines for iteration `k` at `sim_time` seconds.
@@ -235,7 +294,7 @@ impl Recorder {
 
     fn scalar(&self, path: &str, v: f64) {
         if v.is_finite() {
-            let _ = self.rec.log(path, &rerun::Scalars::single(v));
+            self.log(path, &rerun::Scalars::single(v));
         }
     }
 
@@ -283,18 +342,37 @@ impl Recorder {
 
     /// Logs a text event at the current time.
     pub fn event(&self, text: &str) {
-        let _ = self
-            .rec
-            .log("events", &rerun::TextLog::new(text.to_string()));
+        self.log("events", &rerun::TextLog::new(text.to_string()));
     }
 
-    /// Flushes everything to disk.
-    pub fn finish(self) -> Result<(), RecordError> {
-        self.rec.flush_blocking().map_err(|e| RecordError {
+    /// Flushes everything to disk and gives the file its name. Returns the
+    /// first logging error, if any, as a warning for the user.
+    pub fn finish(mut self) -> Result<Option<String>, RecordError> {
+        let err = |m: String| RecordError {
             path: self.path.clone(),
-            message: e.to_string(),
-        })?;
-        drop(self.rec);
-        Ok(())
+            message: m,
+        };
+        self.rec.flush_blocking().map_err(|e| err(e.to_string()))?;
+        self.rec.disconnect();
+        std::fs::rename(&self.partial, &self.path)
+            .map_err(|e| err(format!("cannot write recording: {e}")))?;
+        self.committed = true;
+        Ok(self.first_error.borrow_mut().take().map(|e| {
+            format!(
+                "{}: some data could not be recorded: {e}",
+                self.path.display()
+            )
+        }))
+    }
+}
+
+impl Drop for Recorder {
+    /// A recorder dropped before [`Recorder::finish`] (a failed run)
+    /// removes its partial file.
+    fn drop(&mut self) {
+        if !self.committed {
+            self.rec.disconnect();
+            let _ = std::fs::remove_file(&self.partial);
+        }
     }
 }

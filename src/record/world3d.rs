@@ -45,9 +45,7 @@ impl Recorder {
                 .with_triangle_indices(m.triangles.clone())
                 .with_vertex_normals(m.normals.clone())
                 .with_vertex_colors(colors);
-            let _ = self
-                .stream()
-                .log_static(format!("world/scene/{}", m.name), &mesh);
+            self.log_static(format!("world/scene/{}", m.name), &mesh);
         }
     }
 
@@ -59,10 +57,8 @@ impl Recorder {
                 let color = v.rgba.map_or([160, 160, 170, 255], |c| {
                     c.map(|x| (x * 255.0).round() as u8)
                 });
-                let _ = self
-                    .stream()
-                    .log_static(path.as_str(), &transform(&v.origin));
-                let _ = match &v.shape {
+                self.log_static(path.as_str(), &transform(&v.origin));
+                self.note(match &v.shape {
                     VisualShape::Box { size } => self.stream().log_static(
                         path.as_str(),
                         &rerun::Boxes3D::from_sizes([[
@@ -81,7 +77,7 @@ impl Recorder {
                         .with_colors([color]),
                     ),
                     _ => Ok(()),
-                };
+                });
             }
         }
     }
@@ -89,9 +85,7 @@ impl Recorder {
     /// Logs the link poses of this step (same order as the visuals).
     pub fn log_robot_pose(&self, links: &[LinkVisuals], poses: &[Pose]) {
         for (link, pose) in links.iter().zip(poses) {
-            let _ = self
-                .stream()
-                .log(format!("world/robot/{}", link.name), &transform(pose));
+            self.log(format!("world/robot/{}", link.name), &transform(pose));
         }
     }
 
@@ -103,21 +97,19 @@ impl Recorder {
         )
         .with_principal_point([k.cx as f32, k.cy as f32])
         .with_image_plane_distance(0.1);
-        let _ = self.stream().log_static("world/camera/image", &pinhole);
+        self.log_static("world/camera/image", &pinhole);
     }
 
     /// Logs the camera pose and its gray image (8-bit).
     pub fn log_camera(&self, pose: &Pose, k: &Intrinsics, image_u8: &[u8]) {
-        let _ = self.stream().log("world/camera", &transform(pose));
+        self.log("world/camera", &transform(pose));
         let img = rerun::Image::from_l8(image_u8.to_vec(), [k.width as u32, k.height as u32]);
-        let _ = self.stream().log("world/camera/image", &img);
+        self.log("world/camera/image", &img);
     }
 
     /// Logs the pulled box's pose.
     pub fn log_moving_box(&self, pose: &Pose) {
-        let _ = self
-            .stream()
-            .log("world/scene/moving_box", &transform(pose));
+        self.log("world/scene/moving_box", &transform(pose));
     }
 
     /// Logs normal-flow arrows (`(origin_px, vector_px)` pairs).
@@ -125,7 +117,7 @@ impl Recorder {
         let a = rerun::Arrows2D::from_vectors(arrows.iter().map(|a| a.1))
             .with_origins(arrows.iter().map(|a| a.0))
             .with_colors([[255, 200, 0]]);
-        let _ = self.stream().log("world/camera/image/normal_flow", &a);
+        self.log("world/camera/image/normal_flow", &a);
     }
 
     /// Logs the estimated and the true FOE on the image (pixels).
@@ -145,10 +137,10 @@ impl Recorder {
                     let pts = rerun::Points2D::new([[px.u as f32, px.v as f32]])
                         .with_radii([3.0])
                         .with_colors([color]);
-                    let _ = self.stream().log(path, &pts);
+                    self.log(path, &pts);
                 }
                 None => {
-                    let _ = self.stream().log(path, &rerun::Clear::flat());
+                    self.log(path, &rerun::Clear::flat());
                 }
             }
         }
@@ -167,7 +159,7 @@ impl Recorder {
             let a = rerun::Arrows3D::from_vectors([[v.x as f32, v.y as f32, v.z as f32]])
                 .with_origins([origin])
                 .with_colors([color]);
-            let _ = self.stream().log(path, &a);
+            self.log(path, &a);
         }
     }
 
@@ -181,7 +173,7 @@ impl Recorder {
         m: &crate::detect::DetectionMetrics,
     ) {
         let img = rerun::Image::from_l8(image_u8.to_vec(), [k.width as u32, k.height as u32]);
-        let _ = self.stream().log("detection/segmentation", &img);
+        self.log("detection/segmentation", &img);
         let boxes = rerun::Boxes2D::from_mins_and_sizes(
             regions.iter().map(|r| [r.bbox[0] as f32, r.bbox[1] as f32]),
             regions.iter().map(|r| {
@@ -193,13 +185,11 @@ impl Recorder {
         )
         .with_labels(regions.iter().map(|r| r.motion.label()))
         .with_colors([[255, 80, 80]]);
-        let _ = self.stream().log("detection/segmentation/regions", &boxes);
+        self.log("detection/segmentation/regions", &boxes);
         if let Some(iou) = m.iou {
-            let _ = self
-                .stream()
-                .log("plots/detection/iou", &rerun::Scalars::single(iou));
+            self.log("plots/detection/iou", &rerun::Scalars::single(iou));
         }
-        let _ = self.stream().log(
+        self.log(
             "plots/detection/false_positive_fraction",
             &rerun::Scalars::single(m.false_positive_fraction),
         );
@@ -208,12 +198,10 @@ impl Recorder {
     /// Logs a joint-state time series value.
     pub fn log_joint(&self, index: usize, q: f64, dq: f64) {
         if q.is_finite() {
-            let _ = self
-                .stream()
-                .log(format!("plots/joints/q{index}"), &rerun::Scalars::single(q));
+            self.log(format!("plots/joints/q{index}"), &rerun::Scalars::single(q));
         }
         if dq.is_finite() {
-            let _ = self.stream().log(
+            self.log(
                 format!("plots/joint_velocities/dq{index}"),
                 &rerun::Scalars::single(dq),
             );

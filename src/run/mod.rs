@@ -1,18 +1,17 @@
-//! Running a scenario end to end: world → law → recording → outputs.
+//! Running a scenario end to end: validate → build the world → open the
+//! outputs → the control loop with its sinks → summary.
 //!
-//! [`run_scenario`] picks the world the scenario names, streams every
-//! iteration to the [`Recorder`], and returns a [`Summary`]; [`csv`] writes
-//! the per-iteration table for scripts.
+//! [`prepare`] does everything that can fail on bad input (it is also what
+//! `dynservo validate` runs), so that a run that fails on bad input has
+//! opened no file. [`run_scenario`] then streams every tick to the sinks:
+//! the Rerun recording ([`crate::record::RecordingSink`], feature `rerun`)
+//! and the CSV table ([`csv::CsvSink`]); the JSON [`Summary`] is written last.
 
 pub mod csv;
 
-use crate::camera::Intrinsics;
-use crate::control::Law;
-use crate::record::{RecordError, Recorder};
-use crate::scenario::{InputError, LoadedScenario, WorldKind};
-use crate::world::kinematic::KinematicWorld;
-use crate::world::robot::{RobotExperiment, RobotSetup, SetupError};
-use crate::world::TickRecord;
+use crate::scenario::{InputError, LoadedScenario, ValidatedScenario, WorldKind};
+use crate::servo::{ControlLoop, RunOutcome, Sink, World, WorldError};
+use crate::world::{KinematicWorld, RobotExperiment, RobotSetup, SetupError};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -29,6 +28,8 @@ pub struct RunOptions {
     pub json: Option<PathBuf>,
     /// Also stream to a spawned Rerun viewer.
     pub spawn: bool,
+    /// Write no recording at all.
+    pub no_recording: bool,
 }
 
 /// The summary of a run (`run --json`).
@@ -54,7 +55,7 @@ pub struct Summary {
     pub final_translation: [f64; 3],
     /// Iterations whose observation was degenerate.
     pub degenerate_iterations: usize,
-    /// The recording written.
+    /// The recording written (empty when none).
     pub recording: String,
     /// World-specific extras (robot: tracking error; detection metrics).
     #[serde(flatten)]
@@ -97,8 +98,15 @@ impl From<InputError> for RunError {
     }
 }
 
-impl From<RecordError> for RunError {
-    fn from(e: RecordError) -> Self {
+impl From<WorldError> for RunError {
+    fn from(e: WorldError) -> Self {
+        RunError::Failed(e.0)
+    }
+}
+
+#[cfg(feature = "rerun")]
+impl From<crate::record::RecordError> for RunError {
+    fn from(e: crate::record::RecordError) -> Self {
         RunError::Input(InputError::plain(e.path.display().to_string(), e.message))
     }
 }
@@ -108,203 +116,213 @@ pub fn default_recording_path(name: &str) -> PathBuf {
     PathBuf::from("recordings").join(format!("{name}.rrd"))
 }
 
-/// Checks up front that an output file can be written.
-fn check_writable(path: &Path, what: &str) -> Result<(), InputError> {
-    std::fs::File::create(path).map(|_| ()).map_err(|e| {
-        InputError::plain(
-            path.display().to_string(),
-            format!("cannot write {what}: {e}"),
-        )
+/// A scenario's world, built and ready to run.
+pub enum BuiltWorld {
+    /// The kinematic world of §6.1.
+    Kinematic(KinematicWorld),
+    /// The robot experiment of §6.2 (boxed: it owns images and physics).
+    Robot(Box<RobotExperiment>),
+}
+
+/// Builds the world of a validated scenario.
+pub fn build_world(v: &ValidatedScenario) -> Result<BuiltWorld, InputError> {
+    let loaded = v.loaded();
+    let sc = v.scenario();
+    let at = |e: crate::error::FieldError| InputError::from_field(&loaded.source, &loaded.text, &e);
+    Ok(match sc.scenario.world {
+        WorldKind::Kinematic => BuiltWorld::Kinematic(
+            KinematicWorld::new(&sc.kinematic, v.camera())
+                .map_err(|e| at(e.in_section("kinematic")))?,
+        ),
+        WorldKind::Robot => {
+            let setup = RobotSetup {
+                robot: &sc.robot,
+                scene: &sc.scene,
+                estimator: &sc.estimator,
+                run: &sc.robot_loop,
+                detection: sc.detection.as_ref(),
+                camera: v.camera(),
+                base_dir: &loaded.base_dir,
+            };
+            let exp = RobotExperiment::new(&setup).map_err(|e| match e {
+                SetupError::Field(f) => at(f),
+                SetupError::Robot(r) => crate::scenario::robot_input_error(loaded, &r),
+            })?;
+            BuiltWorld::Robot(Box::new(exp))
+        }
     })
 }
 
+/// Validates a loaded scenario and builds its world: every check a run
+/// makes before it writes anything (`dynservo validate` runs exactly this).
+pub fn prepare(loaded: LoadedScenario) -> Result<(ValidatedScenario, BuiltWorld), InputError> {
+    let v = crate::scenario::validate(loaded)?;
+    let w = build_world(&v)?;
+    Ok((v, w))
+}
+
+/// Builds the robot experiment of a loaded scenario (validated first).
+pub fn robot_experiment(loaded: &LoadedScenario) -> Result<RobotExperiment, InputError> {
+    match prepare(loaded.clone())? {
+        (_, BuiltWorld::Robot(exp)) => Ok(*exp),
+        (_, BuiltWorld::Kinematic(_)) => Err(InputError::plain(
+            &loaded.source,
+            "field `scenario.world`: a robot-world scenario is needed",
+        )),
+    }
+}
+
+/// Checks, without creating anything, that an output file can be written:
+/// not a directory, and its folder exists (the recording's folder is
+/// created, so it is exempt).
+fn check_output(path: &Path, what: &str, create_dir: bool) -> Result<(), InputError> {
+    let bad = |m: String| InputError::plain(path.display().to_string(), m);
+    if path.is_dir() {
+        return Err(bad(format!("cannot write {what}: it is a directory")));
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    if let Some(d) = dir {
+        if !create_dir && !d.is_dir() {
+            return Err(bad(format!(
+                "cannot write {what}: folder {} does not exist",
+                d.display()
+            )));
+        }
+    }
+    if path.exists() {
+        let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot write {what}: {e}")))?;
+        if meta.permissions().readonly() {
+            return Err(bad(format!("cannot write {what}: the file is read-only")));
+        }
+    }
+    Ok(())
+}
+
+/// Runs the loop of `world` with the sinks, recording included.
+fn run_world<W>(
+    world: &mut W,
+    v: &ValidatedScenario,
+    sink: &mut dyn Sink<W>,
+) -> Result<RunOutcome, WorldError>
+where
+    W: World,
+{
+    ControlLoop::new(v.law(), &v.scenario().control).run(world, sink)
+}
+
+/// The recording's store id: the scenario's name and seed, so that a
+/// scenario's recordings are identified the same way on every run.
+pub fn recording_id(v: &ValidatedScenario) -> String {
+    let m = &v.scenario().scenario;
+    format!("dynservo-{}-seed{}", m.name, m.seed)
+}
+
 /// Runs a loaded scenario, writing the recording and the requested outputs.
-/// `warn` receives non-fatal messages (e.g. a viewer that could not be spawned).
+/// `warn` receives non-fatal messages (a viewer that could not be spawned,
+/// data that could not be recorded). Bad input is refused before any file is
+/// opened; a run that fails leaves no output behind.
 pub fn run_scenario(
     loaded: &LoadedScenario,
     opts: &RunOptions,
     mut warn: impl FnMut(&str),
 ) -> Result<Summary, RunError> {
-    let sc = &loaded.scenario;
+    let (v, mut world) = prepare(loaded.clone())?;
+    let sc = v.scenario();
     if let Some(p) = &opts.csv {
-        check_writable(p, "CSV")?;
+        check_output(p, "CSV", false)?;
     }
     if let Some(p) = &opts.json {
-        check_writable(p, "JSON summary")?;
+        check_output(p, "JSON summary", false)?;
     }
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| default_recording_path(&sc.scenario.name));
-    let (recorder, warning) = Recorder::create(&out, opts.spawn)?;
-    if let Some(w) = warning {
-        warn(&w);
+    let out = (!opts.no_recording).then(|| {
+        opts.out
+            .clone()
+            .unwrap_or_else(|| default_recording_path(&sc.scenario.name))
+    });
+    if let Some(p) = &out {
+        check_output(p, "recording", true)?;
     }
-    recorder.log_scenario(&sc.to_toml(), sc.scenario.world == WorldKind::Robot);
-    let src =
-        |e: crate::error::FieldError| InputError::from_field(&loaded.source, &loaded.text, &e);
-    let law = Law::new(&sc.law).map_err(|e| src(e.in_section("law")))?;
-    let camera = sc
-        .camera
-        .intrinsics()
-        .map_err(|e| src(e.in_section("camera")))?;
-    let (records, final_t, final_angle, status, extra) = match sc.scenario.world {
-        WorldKind::Kinematic => {
-            let mut world = KinematicWorld::new(&sc.kinematic, camera)
-                .map_err(|e| src(e.in_section("kinematic")))?;
-            let run = world.run(&law, &sc.control, |r| recorder.log_tick(r));
-            (
-                run.records,
-                run.final_translation,
-                run.final_angle_deg,
-                run.status,
-                BTreeMap::new(),
-            )
+    let mut csv = csv::CsvSink::default();
+    #[cfg(feature = "rerun")]
+    let mut recording = match &out {
+        Some(p) => {
+            let (recorder, warning) =
+                crate::record::Recorder::create(p, &recording_id(&v), opts.spawn)?;
+            if let Some(w) = warning {
+                warn(&w);
+            }
+            recorder.log_scenario(&sc.to_toml(), sc.scenario.world == WorldKind::Robot);
+            Some(crate::record::RecordingSink::new(recorder))
         }
-        WorldKind::Robot => {
-            let run = run_robot(loaded, camera, &law, &recorder)?;
-            (
-                run.records,
-                run.final_translation,
-                run.final_angle_deg,
-                run.status,
-                run.extra,
-            )
+        None => None,
+    };
+    #[cfg(not(feature = "rerun"))]
+    if out.is_some() {
+        warn("built without the `rerun` feature: no recording is written");
+    }
+    let (outcome, extra) = match &mut world {
+        BuiltWorld::Kinematic(w) => {
+            #[cfg(feature = "rerun")]
+            let o = match &mut recording {
+                Some(r) => run_world(w, &v, &mut (&mut csv, r))?,
+                None => run_world(w, &v, &mut csv)?,
+            };
+            #[cfg(not(feature = "rerun"))]
+            let o = run_world(w, &v, &mut csv)?;
+            (o, w.summary())
+        }
+        BuiltWorld::Robot(w) => {
+            let w = w.as_mut();
+            #[cfg(feature = "rerun")]
+            let o = match &mut recording {
+                Some(r) => run_world(w, &v, &mut (&mut csv, r))?,
+                None => run_world(w, &v, &mut csv)?,
+            };
+            #[cfg(not(feature = "rerun"))]
+            let o = run_world(w, &v, &mut csv)?;
+            (o, w.summary())
         }
     };
-    recorder.set_time(records.len() as u32, records.len() as f64);
-    recorder.log_final_angle(final_angle);
-    recorder.event(&format!(
-        "final status: {status}, final angle {final_angle:.4}°"
-    ));
+    #[cfg(feature = "rerun")]
+    if let Some(r) = recording {
+        if let Some(w) = r
+            .into_recorder()
+            .finish()
+            .map_err(|e| RunError::Failed(e.to_string()))?
+        {
+            warn(&w);
+        }
+    }
+    let recorded = if cfg!(feature = "rerun") {
+        out.as_ref()
+    } else {
+        None
+    };
     let summary = Summary {
         scenario: sc.scenario.name.clone(),
-        law: law.kind().name().to_string(),
+        law: v.law().kind().name().to_string(),
         world: format!("{:?}", sc.scenario.world).to_lowercase(),
         mode: format!("{:?}", sc.control.mode).to_lowercase(),
-        iterations: records.len(),
-        final_angle_deg: final_angle,
-        converged: status.converged(),
-        status: status.to_string(),
-        final_translation: final_t,
-        degenerate_iterations: records.iter().filter(|r| r.degeneracy.is_some()).count(),
-        recording: out.display().to_string(),
+        iterations: outcome.records.len(),
+        final_angle_deg: outcome.final_angle_deg,
+        converged: outcome.status.converged(),
+        status: outcome.status.to_string(),
+        final_translation: outcome.final_translation,
+        degenerate_iterations: outcome.degenerate_iterations(),
+        recording: recorded
+            .map(|p| p.display().to_string())
+            .unwrap_or_default(),
         extra,
     };
-    recorder
-        .finish()
-        .map_err(|e| RunError::Failed(e.to_string()))?;
-    write_outputs(&records, &summary, opts)?;
-    Ok(summary)
-}
-
-/// What the robot world hands back to [`run_scenario`].
-struct RobotOutcome {
-    records: Vec<TickRecord>,
-    final_translation: [f64; 3],
-    final_angle_deg: f64,
-    status: crate::world::RunStatus,
-    extra: BTreeMap<String, serde_json::Value>,
-}
-
-/// Maps a robot-world setup error to an input error located in the scenario
-/// (config fields) or in the URDF (its own file and position).
-pub fn setup_error(loaded: &LoadedScenario, e: SetupError) -> InputError {
-    match e {
-        SetupError::Field(f) => InputError::from_field(&loaded.source, &loaded.text, &f),
-        SetupError::Robot(r) => match r.as_field_error() {
-            Some(f) => InputError::from_field(&loaded.source, &loaded.text, &f.in_section("robot")),
-            // The URDF's own error names its file (and line and column for
-            // XML errors); it is reported at the scenario's `robot.urdf`.
-            None => InputError::from_field(
-                &loaded.source,
-                &loaded.text,
-                &crate::error::FieldError::new("robot.urdf", r.to_string()),
-            ),
-        },
-    }
-}
-
-/// Builds the robot experiment of a loaded scenario.
-pub fn robot_experiment(
-    loaded: &LoadedScenario,
-    camera: Intrinsics,
-) -> Result<RobotExperiment, InputError> {
-    let sc = &loaded.scenario;
-    let setup = RobotSetup {
-        robot: &sc.robot,
-        scene: &sc.scene,
-        estimator: &sc.estimator,
-        run: &sc.robot_loop,
-        control: &sc.control,
-        detection: sc.detection.as_ref(),
-        camera,
-        base_dir: &loaded.base_dir,
-    };
-    RobotExperiment::new(&setup).map_err(|e| setup_error(loaded, e))
-}
-
-fn run_robot(
-    loaded: &LoadedScenario,
-    camera: Intrinsics,
-    law: &Law,
-    recorder: &Recorder,
-) -> Result<RobotOutcome, RunError> {
-    let mut exp = robot_experiment(loaded, camera)?;
-    exp.log_static(recorder);
-    let run = exp
-        .run(law, Some(recorder), |_, _| {})
-        .map_err(|e| RunError::Failed(format!("robot run failed: {e}")))?;
-    let mut extra = BTreeMap::new();
-    extra.insert(
-        "max_twist_error_linear".into(),
-        serde_json::json!(run.max_linear_tracking_error),
-    );
-    extra.insert(
-        "max_twist_error_angular".into(),
-        serde_json::json!(run.max_angular_tracking_error),
-    );
-    extra.insert(
-        "min_camera_height".into(),
-        serde_json::json!(run.min_camera_height),
-    );
-    extra.insert("final_joints".into(), serde_json::json!(run.final_joints));
-    if let Some(d) = &run.detection {
-        extra.insert(
-            "detection".into(),
-            serde_json::json!({
-                "iou": d.metrics.iou,
-                "false_positive_fraction": d.metrics.false_positive_fraction,
-                "labels": d.labels,
-                "regions": d.regions,
-                "recall": d.metrics.recall,
-                "precision": d.metrics.precision,
-                "status": d.degeneracy.unwrap_or("ok"),
-            }),
-        );
-    }
-    Ok(RobotOutcome {
-        records: run.records,
-        final_translation: run.final_translation,
-        final_angle_deg: run.final_angle_deg,
-        status: run.status,
-        extra,
-    })
-}
-
-fn write_outputs(
-    records: &[TickRecord],
-    summary: &Summary,
-    opts: &RunOptions,
-) -> Result<(), RunError> {
     if let Some(p) = &opts.csv {
-        csv::write(p, records).map_err(|e| RunError::Failed(format!("{}: {e}", p.display())))?;
+        csv.write(p)
+            .map_err(|e| RunError::Failed(format!("{}: {e}", p.display())))?;
     }
     if let Some(p) = &opts.json {
         let text =
-            serde_json::to_string_pretty(summary).map_err(|e| RunError::Failed(e.to_string()))?;
+            serde_json::to_string_pretty(&summary).map_err(|e| RunError::Failed(e.to_string()))?;
         std::fs::write(p, text + "\n")
             .map_err(|e| RunError::Failed(format!("{}: {e}", p.display())))?;
     }
-    Ok(())
+    Ok(summary)
 }

@@ -7,13 +7,18 @@
 //! so that running one by name works from any directory.
 //!
 //! Errors name the file, line, column and field ([`InputError`]).
+//! [`validate`] checks a loaded scenario whole (every section, the law against
+//! the estimator, the URDF and start pose) and returns the
+//! [`ValidatedScenario`] that runs need, before any output file is opened.
 
 pub mod builtin;
 mod locate;
 mod sections;
+mod validated;
 
 pub use locate::InputError;
 pub use sections::{CameraConfig, Meta, WorldKind};
+pub use validated::{method_delivers, robot_input_error, validate, ValidatedScenario};
 
 use crate::control::LawConfig;
 use crate::detect::DetectionConfig;
@@ -21,9 +26,8 @@ use crate::error::FieldError;
 use crate::motion::EstimatorConfig;
 use crate::robot::RobotConfig;
 use crate::scene::SceneConfig;
-use crate::world::kinematic::KinematicConfig;
-use crate::world::robot::RobotLoopConfig;
-use crate::world::ControlConfig;
+use crate::servo::ControlConfig;
+use crate::world::{KinematicConfig, RobotLoopConfig};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

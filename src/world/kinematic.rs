@@ -7,7 +7,8 @@
 //!    during the previous tick is present in the observation, in discrete
 //!    control it is withdrawn (absent);
 //! 2. compute the law's command (the same [`crate::control::Law`] the robot
-//!    loop calls) and hold the new `Ω` for one unit of time;
+//!    world gets, through [`crate::servo::ControlLoop`]) and hold the new
+//!    `Ω` for one unit of time;
 //! 3. integrate `Ṫ = −Ω × T` (Eq. 14) over that unit in `N` equal sub-steps
 //!    (default 500, as in the report).
 //!
@@ -17,13 +18,14 @@
 //! The FOE is observed as the sign-count method of §4.1 sees it: `(U/W, V/W)`
 //! inside the image, else the point on the image border in its direction.
 
-use super::{angle_to_axis_deg, classify, ControlConfig, ControlMode, RunStatus, TickRecord};
-use crate::camera::{FocalPoint, Intrinsics};
-use crate::control::{Law, LawKind};
+use crate::camera::{FocalPoint, Intrinsics, Pose};
 use crate::error::{finite, positive, FieldError};
 use crate::observation::{
-    AffineObservation, AffineParams, Degeneracy, FoeObservation, Observation, PanTilt,
+    AffineObservation, AffineParams, Degeneracy, FoeObservation, Observation, ObservationKind,
+    PanTilt,
 };
+use crate::servo::{ControlMode, Observed, Truth, World, WorldError};
+use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 /// The scene depth model of the kinematic world.
@@ -141,19 +143,6 @@ pub fn foe_observation(t: [f64; 3], k: &Intrinsics) -> Result<FoeObservation, De
     Ok(FoeObservation { foe, outside })
 }
 
-/// The outcome of a kinematic run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct KinematicRun {
-    /// One record per tick.
-    pub records: Vec<TickRecord>,
-    /// Translation after the last tick.
-    pub final_translation: [f64; 3],
-    /// True angle after the last tick, degrees.
-    pub final_angle_deg: f64,
-    /// How the run ended.
-    pub status: RunStatus,
-}
-
 /// The kinematic world of §6.1.
 #[derive(Debug, Clone)]
 pub struct KinematicWorld {
@@ -161,6 +150,11 @@ pub struct KinematicWorld {
     camera: Intrinsics,
     t: [f64; 3],
     rotation: PanTilt,
+    /// Ticks run (the clock: one tick = one unit of time).
+    ticks: u32,
+    /// Camera orientation in the world frame (the camera frame at tick 0),
+    /// integrated alongside `t` for the ground truth pose.
+    orientation: DQuat,
 }
 
 impl KinematicWorld {
@@ -172,6 +166,8 @@ impl KinematicWorld {
             camera,
             t: cfg.t0,
             rotation: PanTilt::ZERO,
+            ticks: 0,
+            orientation: DQuat::IDENTITY,
         })
     }
 
@@ -182,12 +178,12 @@ impl KinematicWorld {
 
     /// The observation the law `kind` receives now; `rotation_present` is the
     /// rotation inside the observation (zero in discrete control).
-    pub fn observe(
+    pub fn observation(
         &self,
-        kind: LawKind,
+        kind: ObservationKind,
         rotation_present: PanTilt,
     ) -> Result<Observation, Degeneracy> {
-        if kind.uses_foe() {
+        if kind == ObservationKind::Foe {
             return foe_observation(self.t, &self.camera).map(Observation::Foe);
         }
         let params = affine_eq13(self.t, rotation_present, self.cfg.z0, self.cfg.gamma);
@@ -210,71 +206,60 @@ impl KinematicWorld {
             self.t = rotate_translation(self.t, w, h);
         }
         self.rotation = w;
+        self.ticks += 1;
+        // The camera frame turns at Ω (camera axes) for one unit of time:
+        // R ← R · exp([Ω]×), so that T_cam = Rᵀ T0 (Eq. 14).
+        let om = DVec3::new(w.a, w.b, 0.0);
+        let angle = om.length();
+        if angle > 0.0 {
+            self.orientation =
+                (self.orientation * DQuat::from_axis_angle(om / angle, angle)).normalize();
+        }
     }
 
-    /// Runs `control.iterations` ticks of `law`, calling `on_tick` after each.
-    pub fn run(
-        &mut self,
-        law: &Law,
-        control: &ControlConfig,
-        mut on_tick: impl FnMut(&TickRecord),
-    ) -> KinematicRun {
-        let mut records = Vec::with_capacity(control.iterations as usize);
-        let mut below = 0u32;
-        for k in 0..control.iterations {
-            let present = match control.mode {
-                ControlMode::Continuous => self.rotation,
-                ControlMode::Discrete => PanTilt::ZERO,
-            };
-            let t = self.t;
-            let mut rec = TickRecord {
-                iteration: k,
-                sim_time: k as f64,
-                translation: t,
-                angle_deg: angle_to_axis_deg(t),
-                foe_true: (t[2] != 0.0).then(|| [t[0] / t[2], t[1] / t[2]]),
-                ..TickRecord::default()
-            };
-            let outcome = self.observe(law.kind(), present).and_then(|obs| {
-                match &obs {
-                    Observation::Foe(f) => rec.foe = Some([f.foe.x, f.foe.y]),
-                    Observation::Affine(a) => {
-                        rec.affine = Some(a.params.0);
-                        rec.inv_tau = Some(a.params.inv_tau());
-                    }
-                }
-                law.compute(&obs, self.rotation)
-            });
-            let w = match outcome {
-                Ok(out) => {
-                    rec.task = out.task;
-                    out.command.velocity_after(self.rotation, 1.0)
-                }
-                Err(d) => {
-                    rec.degeneracy = Some(d.code());
-                    PanTilt::ZERO
-                }
-            };
-            rec.rotation = w;
-            self.advance(w);
-            on_tick(&rec);
-            records.push(rec);
-            below = if angle_to_axis_deg(self.t) < control.converged_deg {
-                below + 1
-            } else {
-                0
-            };
-            if control.stop_when_converged && below >= control.converged_iterations {
-                break;
-            }
+    /// The camera pose: orientation integrated from the applied rotations,
+    /// position `k · T0` (the constant world-frame translation, focal units).
+    pub fn camera_pose(&self) -> Pose {
+        Pose {
+            rotation: self.orientation,
+            translation: DVec3::from_array(self.cfg.t0) * self.ticks as f64,
         }
-        let final_angle_deg = angle_to_axis_deg(self.t);
-        let status = classify(&records, final_angle_deg, control);
-        KinematicRun {
-            records,
-            final_translation: self.t,
-            final_angle_deg,
-            status,
+    }
+}
+
+impl World for KinematicWorld {
+    fn delivers(&self) -> Option<ObservationKind> {
+        None
+    }
+
+    fn observe(
+        &mut self,
+        needs: ObservationKind,
+        present: PanTilt,
+        _mode: ControlMode,
+    ) -> Result<Observed, WorldError> {
+        Ok(Observed {
+            sim_time: self.ticks as f64,
+            truth: self.truth(),
+            observation: self.observation(needs, present),
+            foe: None,
+            affine: None,
+        })
+    }
+
+    fn command_period(&self) -> f64 {
+        1.0
+    }
+
+    fn apply(&mut self, w: PanTilt) -> Result<(), WorldError> {
+        self.advance(w);
+        Ok(())
+    }
+
+    fn truth(&self) -> Truth {
+        Truth {
+            translation: self.t,
+            camera_pose: self.camera_pose(),
         }
     }
 }

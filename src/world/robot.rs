@@ -9,27 +9,30 @@
 //!    while the pair is taken; continuous: the current rotation kept on);
 //! 2. estimate the FOE or the affine parameters from the pair
 //!    ([`crate::motion::Estimator`], the same code the tests and benches use);
-//! 3. compute the command with the same [`Law`] as the kinematic world;
+//! 3. ([`crate::servo::ControlLoop`]) compute the command with the same
+//!    [`crate::control::Law`] as the kinematic world;
 //! 4. apply translation + rotation for `control_period` through the arm's
 //!    Jacobian and joint motors ([`crate::robot::RobotWorld`]).
+//!
+//! Steps 1–2 are [`World::observe`], step 4 [`World::apply`]; detection
+//! (§6.3) runs on the pair's derivatives inside `observe`.
 //!
 //! The scene ([`crate::scene::Scene`]) is one description shared by the
 //! physics (static clutter, the box pulled by a cord) and the renderer; it is
 //! placed where the camera's optical axis meets the floor at the start.
 
-use super::{angle_to_axis_deg, classify, ControlConfig, ControlMode, RunStatus, TickRecord};
 use crate::camera::{FocalPoint, Intrinsics, Pose};
-use crate::control::Law;
 use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector, Region};
 use crate::error::{finite, positive, FieldError};
-use crate::motion::{Estimator, EstimatorConfig};
-use crate::observation::{Observation, PanTilt};
-use crate::record::Recorder;
+use crate::motion::{Estimator, EstimatorConfig, Method};
+use crate::observation::{ObservationKind, PanTilt};
 use crate::render::{Frame, Renderer};
 use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotWorld, StepReport};
 use crate::scene::{Scene, SceneConfig, MOVING_BOX_ID};
+use crate::servo::{ControlMode, Observed, Truth, World, WorldError, WorldStop};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The `[robot_loop]` section: the system's translation and the loop timing.
@@ -137,14 +140,21 @@ pub struct RobotSetup<'a> {
     pub estimator: &'a EstimatorConfig,
     /// Translation and timing.
     pub run: &'a RobotLoopConfig,
-    /// Iterations, mode and convergence.
-    pub control: &'a ControlConfig,
     /// Moving-object detection (§6.3), when enabled.
     pub detection: Option<&'a DetectionConfig>,
     /// Camera intrinsics.
     pub camera: Intrinsics,
     /// Directory relative URDF paths are resolved from.
     pub base_dir: &'a Path,
+}
+
+/// The error of a start pose whose camera does not look down at the floor
+/// (the scene is placed where the optical axis meets it).
+pub fn looking_down_error() -> FieldError {
+    FieldError::new(
+        "robot.q_start",
+        "the camera must look down at the floor at the start (robot_loop.scene_at_gaze)",
+    )
 }
 
 /// Why the robot world could not be set up.
@@ -162,17 +172,9 @@ impl From<RobotError> for SetupError {
     }
 }
 
-/// The outcome of a robot run.
-#[derive(Debug, Clone)]
-pub struct RobotRun {
-    /// One record per iteration.
-    pub records: Vec<TickRecord>,
-    /// Translation in the camera frame after the last iteration (m/s).
-    pub final_translation: [f64; 3],
-    /// True angle between optical axis and translation at the end, degrees.
-    pub final_angle_deg: f64,
-    /// How the run ended.
-    pub status: RunStatus,
+/// The robot world's own figures of a run (`run --json`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotReport {
     /// Worst linear twist-tracking error of the drive over the run, m/s.
     pub max_linear_tracking_error: f64,
     /// Worst angular twist-tracking error of the drive over the run, rad/s.
@@ -206,18 +208,21 @@ pub struct RobotExperiment {
     renderer: Renderer,
     estimator: Estimator,
     frames: [Frame; 2],
-    image_u8: Vec<u8>,
-    arrows: Vec<([f32; 2], [f32; 2])>,
-    link_poses: Vec<Pose>,
     pair_poses: [(Pose, Option<Pose>); 2],
     detector: Option<Detector>,
     gt_mask: Vec<u8>,
-    segmentation: Vec<u8>,
     last_detection: Option<(DetectionMetrics, Option<&'static str>)>,
     velocity: DVec3,
     run: RobotLoopConfig,
-    control: ControlConfig,
     camera: Intrinsics,
+    /// The rotation held since the last command.
+    rotation: PanTilt,
+    /// Drive figures accumulated over the run.
+    max_linear_error: f64,
+    max_angular_error: f64,
+    min_height: f64,
+    /// First joint that reached its limit.
+    limit_reached: Option<usize>,
     /// Joint positions at the start of the run (after the arm settled).
     q_start: [f64; 6],
 }
@@ -248,10 +253,7 @@ impl RobotExperiment {
         if s.run.scene_at_gaze {
             let axis = start.optical_axis();
             if axis.z >= -1e-3 {
-                return Err(SetupError::Field(FieldError::new(
-                    "robot.q_start",
-                    "the camera must look down at the floor at the start",
-                )));
+                return Err(SetupError::Field(looking_down_error()));
             }
             let t = -start.translation.z / axis.z;
             let hit = start.translation + axis * t;
@@ -275,18 +277,18 @@ impl RobotExperiment {
             renderer,
             estimator,
             frames: [Frame::new(&s.camera), Frame::new(&s.camera)],
-            image_u8: Vec::new(),
-            arrows: Vec::new(),
-            link_poses: Vec::new(),
             pair_poses: [(start, None); 2],
             detector,
             gt_mask: Vec::new(),
-            segmentation: Vec::new(),
             last_detection: None,
             velocity,
             run: s.run.clone(),
-            control: s.control.clone(),
             camera: s.camera,
+            rotation: PanTilt::ZERO,
+            max_linear_error: 0.0,
+            max_angular_error: 0.0,
+            min_height: f64::INFINITY,
+            limit_reached: None,
         })
     }
 
@@ -327,11 +329,12 @@ impl RobotExperiment {
         }
     }
 
-    /// The true translation in the camera frame and the true angle.
-    fn truth(&self, pose: &Pose) -> ([f64; 3], f64) {
-        let t = pose.rotation.inverse() * self.velocity;
-        let t = t.to_array();
-        (t, angle_to_axis_deg(t))
+    /// The truth at a camera pose: the translation in the camera frame.
+    fn truth_at(&self, pose: &Pose) -> Truth {
+        Truth {
+            translation: (pose.rotation.inverse() * self.velocity).to_array(),
+            camera_pose: *pose,
+        }
     }
 
     /// Renders frame `i` from the arm's current camera pose.
@@ -345,104 +348,57 @@ impl RobotExperiment {
         Ok(pose)
     }
 
+    /// The camera intrinsics.
+    pub fn camera(&self) -> &Intrinsics {
+        &self.camera
+    }
+
+    /// The detector, when detection is enabled.
+    pub fn detector(&self) -> Option<&Detector> {
+        self.detector.as_ref()
+    }
+
+    /// Metrics of the last detection against the renderer's mask.
+    pub fn detection_metrics(&self) -> Option<&DetectionMetrics> {
+        self.last_detection.as_ref().map(|(m, _)| m)
+    }
+
+    /// The loop's timing and translation settings.
+    pub fn loop_config(&self) -> &RobotLoopConfig {
+        &self.run
+    }
+
     /// Puts the arm back at the run's start joint positions, at rest, for
     /// repeated trials and benchmarks without rebuilding the experiment
     /// (the renderer's textures, the estimator's buffers). The pulled box
-    /// and the clock are not reset.
+    /// and the clock are not reset; the drive figures and the joint-limit
+    /// stop are.
     pub fn restart_arm(&mut self) -> Result<(), RobotError> {
+        self.rotation = PanTilt::ZERO;
+        self.limit_reached = None;
+        self.min_height = f64::INFINITY;
         self.arm.set_joint_positions(self.q_start)
     }
 
-    /// Logs the static parts of the recording.
-    pub fn log_static(&self, rec: &Recorder) {
-        rec.log_scene(&self.scene.triangle_meshes());
-        rec.log_robot_visuals(self.arm.link_visuals());
-        rec.log_pinhole(&self.camera);
+    /// Folds one drive step's report into the run's figures. The first
+    /// sub-step after a command change carries the motor's kick; the period
+    /// mean is the tracking error of the drive.
+    fn note(&mut self, rep: &StepReport) {
+        self.max_linear_error = self.max_linear_error.max(rep.mean_linear_error);
+        self.max_angular_error = self.max_angular_error.max(rep.mean_angular_error);
+        self.min_height = self.min_height.min(rep.min_camera_height);
+        if let Some(j) = rep.limit_reached {
+            self.limit_reached.get_or_insert(j);
+        }
     }
 
-    /// One iteration: (settle,) pair, estimate, law, command. Returns the
-    /// record and the drive reports of its steps.
-    pub fn iterate(
-        &mut self,
-        k: u32,
-        law: &Law,
-        rotation: &mut PanTilt,
-        rec: Option<&Recorder>,
-    ) -> Result<(TickRecord, [Option<StepReport>; 3]), RobotError> {
-        let present = match self.control.mode {
-            ControlMode::Continuous => *rotation,
-            ControlMode::Discrete => PanTilt::ZERO,
-        };
-        let mut settle = None;
-        if self.control.mode == ControlMode::Discrete
-            && self.run.settle_time > 0.0
-            && rotation.norm() > 0.0
-        {
-            settle = Some(
-                self.arm
-                    .step(self.twist(PanTilt::ZERO), self.run.settle_time)?,
-            );
-        }
-        let t0 = self.arm.time();
-        let pose0 = self.render(0)?;
-        let step_pair = self
+    fn step(&mut self, w: PanTilt, duration: f64) -> Result<(), WorldError> {
+        let rep = self
             .arm
-            .step(self.twist(present), self.run.frame_interval)?;
-        self.render(1)?;
-        let (t, angle) = self.truth(&pose0);
-        let mut r = TickRecord {
-            iteration: k,
-            sim_time: t0,
-            translation: t,
-            angle_deg: angle,
-            foe_true: (t[2] > 0.0).then(|| [t[0] / t[2], t[1] / t[2]]),
-            ..TickRecord::default()
-        };
-        let [f0, f1] = &self.frames;
-        let est = self
-            .estimator
-            .estimate(&f0.gray, &f1.gray, self.run.frame_interval, present);
-        let outcome = est.and_then(|e| {
-            r.foe = e.foe.map(|f| [f.foe.x, f.foe.y]);
-            if let Some(a) = e.affine {
-                r.affine = Some(a.0);
-                r.inv_tau = Some(a.inv_tau());
-            }
-            if let Observation::Foe(f) = e.observation {
-                r.foe = Some([f.foe.x, f.foe.y]);
-            }
-            law.compute(&e.observation, *rotation)
-        });
-        let period = self.run.frame_interval + self.run.control_period;
-        let w = match outcome {
-            Ok(out) => {
-                r.task = out.task;
-                let w = out.command.velocity_after(*rotation, period);
-                let n = w.norm();
-                let max = self.run.max_rotation_rate;
-                if n > max {
-                    PanTilt::new(w.a * max / n, w.b * max / n)
-                } else {
-                    w
-                }
-            }
-            Err(d) => {
-                r.degeneracy = Some(d.code());
-                PanTilt::ZERO
-            }
-        };
-        r.rotation = w;
-        *rotation = w;
-        self.detect();
-        if let Some(rec) = rec {
-            self.log_iteration(rec, &r, &pose0);
-        }
-        let step_cmd = if self.run.control_period > 0.0 {
-            self.arm.step(self.twist(w), self.run.control_period)?
-        } else {
-            step_pair
-        };
-        Ok((r, [settle, Some(step_pair), Some(step_cmd)]))
+            .step(self.twist(w), duration)
+            .map_err(|e| WorldError(format!("robot run failed: {e}")))?;
+        self.note(&rep);
+        Ok(())
     }
 
     /// Runs the detector on the pair just estimated (same derivatives), with
@@ -474,101 +430,117 @@ impl RobotExperiment {
         })
     }
 
-    fn log_detection(&mut self, rec: &Recorder) {
-        let (Some(det), Some((metrics, _))) = (&self.detector, &self.last_detection) else {
-            return;
-        };
-        // Fig. 16: the moving region rendered gray over the image.
-        self.segmentation.clear();
-        self.segmentation
-            .extend(
-                self.image_u8
-                    .iter()
-                    .zip(det.labels())
-                    .map(|(&p, &l)| if l == 1 { 128 } else { p }),
-            );
-        rec.log_segmentation(&self.camera, &self.segmentation, det.regions(), metrics);
-    }
-
-    fn log_iteration(&mut self, rec: &Recorder, r: &TickRecord, pose0: &Pose) {
-        rec.log_tick(r);
-        self.frames[0].to_u8_into(&mut self.image_u8);
-        rec.log_camera(pose0, &self.camera, &self.image_u8);
-        self.log_detection(rec);
-        self.estimator
-            .normal_flow_arrows(self.run.flow_arrow_step, &mut self.arrows);
-        rec.log_normal_flow(&self.arrows);
-        let p = |f: Option<[f64; 2]>| f.map(|[x, y]| FocalPoint::new(x, y));
-        rec.log_foe_points(&self.camera, p(r.foe), p(r.foe_true));
-        rec.log_direction_arrows(pose0, self.velocity);
-        if let Some(b) = self.arm.moving_box_pose() {
-            rec.log_moving_box(&b);
-        }
-        self.arm.link_poses_into(&mut self.link_poses);
-        rec.log_robot_pose(self.arm.link_visuals(), &self.link_poses);
-        let (q, dq) = (self.arm.joint_positions(), self.arm.joint_velocities());
-        for i in 0..6 {
-            rec.log_joint(i, q[i], dq[i]);
-        }
-    }
-
-    /// Runs the loop until a stop condition, calling `on_tick` after each
-    /// iteration.
-    pub fn run(
-        &mut self,
-        law: &Law,
-        rec: Option<&Recorder>,
-        mut on_tick: impl FnMut(&TickRecord, &Self),
-    ) -> Result<RobotRun, RobotError> {
-        let mut rotation = PanTilt::ZERO;
-        let mut records = Vec::with_capacity(self.control.iterations as usize);
-        let (mut lin, mut ang, mut min_h) = (0.0f64, 0.0f64, f64::INFINITY);
-        let mut below = 0;
-        let mut stop = None;
-        for k in 0..self.control.iterations {
-            let (r, reports) = self.iterate(k, law, &mut rotation, rec)?;
-            on_tick(&r, self);
-            records.push(r);
-            for rep in reports.iter().flatten() {
-                // The first sub-step after a command change carries the motor's
-                // kick; the period mean is the tracking error of the drive.
-                lin = lin.max(rep.mean_linear_error);
-                ang = ang.max(rep.mean_angular_error);
-                min_h = min_h.min(rep.min_camera_height);
-                if let Some(j) = rep.limit_reached {
-                    stop.get_or_insert(RunStatus::JointLimit(j));
-                }
-            }
-            if min_h < self.run.min_camera_height {
-                stop.get_or_insert(RunStatus::TooClose);
-            }
-            let (_, angle) = self.truth(&self.arm.camera_pose());
-            below = if angle < self.control.converged_deg {
-                below + 1
-            } else {
-                0
-            };
-            if stop.is_some()
-                || (self.control.stop_when_converged && below >= self.control.converged_iterations)
-            {
-                break;
-            }
-        }
-        let (t, final_angle_deg) = self.truth(&self.arm.camera_pose());
-        let status = match stop {
-            Some(s) => s,
-            None => classify(&records, final_angle_deg, &self.control),
-        };
-        Ok(RobotRun {
-            records,
-            final_translation: t,
-            final_angle_deg,
-            status,
-            max_linear_tracking_error: lin,
-            max_angular_tracking_error: ang,
-            min_camera_height: min_h,
+    /// The robot world's figures of the run so far.
+    pub fn report(&self) -> RobotReport {
+        RobotReport {
+            max_linear_tracking_error: self.max_linear_error,
+            max_angular_tracking_error: self.max_angular_error,
+            min_camera_height: self.min_height,
             final_joints: self.arm.joint_positions(),
             detection: self.last_detection(),
+        }
+    }
+}
+
+impl World for RobotExperiment {
+    fn delivers(&self) -> Option<ObservationKind> {
+        Some(match self.estimator.config().method {
+            Method::Foe => ObservationKind::Foe,
+            Method::Affine | Method::Robust => ObservationKind::AffineWithRotation,
         })
+    }
+
+    /// (Settle,) render the pair, estimate, detect.
+    fn observe(
+        &mut self,
+        _needs: ObservationKind,
+        present: PanTilt,
+        mode: ControlMode,
+    ) -> Result<Observed, WorldError> {
+        let failed = |e: RobotError| WorldError(format!("robot run failed: {e}"));
+        if mode == ControlMode::Discrete && self.run.settle_time > 0.0 && self.rotation.norm() > 0.0
+        {
+            self.step(PanTilt::ZERO, self.run.settle_time)?;
+        }
+        let t0 = self.arm.time();
+        let pose0 = self.render(0).map_err(failed)?;
+        self.step(present, self.run.frame_interval)?;
+        self.render(1).map_err(failed)?;
+        let [f0, f1] = &self.frames;
+        let est = self
+            .estimator
+            .estimate(&f0.gray, &f1.gray, self.run.frame_interval, present);
+        let (foe, affine) = match &est {
+            Ok(e) => (e.foe.map(|f| f.foe), e.affine),
+            Err(_) => (None, None),
+        };
+        self.detect();
+        Ok(Observed {
+            sim_time: t0,
+            truth: self.truth_at(&pose0),
+            observation: est.map(|e| e.observation),
+            foe,
+            affine,
+        })
+    }
+
+    fn command_period(&self) -> f64 {
+        self.run.frame_interval + self.run.control_period
+    }
+
+    fn max_rotation_rate(&self) -> Option<f64> {
+        Some(self.run.max_rotation_rate)
+    }
+
+    fn apply(&mut self, w: PanTilt) -> Result<(), WorldError> {
+        self.rotation = w;
+        if self.run.control_period > 0.0 {
+            self.step(w, self.run.control_period)?;
+        }
+        Ok(())
+    }
+
+    fn truth(&self) -> Truth {
+        self.truth_at(&self.arm.camera_pose())
+    }
+
+    fn stop(&self) -> Option<WorldStop> {
+        if let Some(j) = self.limit_reached {
+            return Some(WorldStop::JointLimit(j));
+        }
+        (self.min_height < self.run.min_camera_height).then_some(WorldStop::TooClose)
+    }
+
+    fn summary(&self) -> BTreeMap<String, serde_json::Value> {
+        let r = self.report();
+        let mut extra = BTreeMap::new();
+        extra.insert(
+            "max_twist_error_linear".into(),
+            serde_json::json!(r.max_linear_tracking_error),
+        );
+        extra.insert(
+            "max_twist_error_angular".into(),
+            serde_json::json!(r.max_angular_tracking_error),
+        );
+        extra.insert(
+            "min_camera_height".into(),
+            serde_json::json!(r.min_camera_height),
+        );
+        extra.insert("final_joints".into(), serde_json::json!(r.final_joints));
+        if let Some(d) = &r.detection {
+            extra.insert(
+                "detection".into(),
+                serde_json::json!({
+                    "iou": d.metrics.iou,
+                    "false_positive_fraction": d.metrics.false_positive_fraction,
+                    "labels": d.labels,
+                    "regions": d.regions,
+                    "recall": d.metrics.recall,
+                    "precision": d.metrics.precision,
+                    "status": d.degeneracy.unwrap_or("ok"),
+                }),
+            );
+        }
+        extra
     }
 }

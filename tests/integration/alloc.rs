@@ -103,17 +103,16 @@ fn allocations(f: impl FnOnce()) -> usize {
 fn robot_iteration_allocates_only_in_the_physics_step() {
     let loaded = dynservo::scenario::load("robot-detect-moving-box").unwrap();
     let sc = &loaded.scenario;
-    let k = sc.camera.intrinsics().unwrap();
     let law = dynservo::control::Law::new(&sc.law).unwrap();
-    let mut exp = dynservo::run::robot_experiment(&loaded, k).unwrap();
-    let mut rot = dynservo::observation::PanTilt::ZERO;
-    for i in 0..5 {
-        exp.iterate(i, &law, &mut rot, None).unwrap();
+    let mut exp = dynservo::run::robot_experiment(&loaded).unwrap();
+    let mut lp = dynservo::servo::ControlLoop::new(&law, &sc.control);
+    for _ in 0..5 {
+        lp.tick(&mut exp, &mut ()).unwrap();
     }
     TRACE.with(|t| t.set(true));
     let total = allocations(|| {
-        for i in 5..8 {
-            exp.iterate(i, &law, &mut rot, None).unwrap();
+        for _ in 5..8 {
+            lp.tick(&mut exp, &mut ()).unwrap();
         }
     });
     TRACE.with(|t| t.set(false));

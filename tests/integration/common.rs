@@ -21,6 +21,7 @@ pub fn run_builtin(name: &str, dir: &std::path::Path) -> Summary {
         csv: Some(dir.join(format!("{name}.csv"))),
         json: Some(dir.join(format!("{name}.json"))),
         spawn: false,
+        no_recording: false,
     };
     run_scenario(&loaded, &opts, |_| {}).unwrap()
 }

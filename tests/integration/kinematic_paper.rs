@@ -3,8 +3,9 @@
 use crate::common::{column, run_builtin, tmpdir};
 use dynservo::camera::Intrinsics;
 use dynservo::control::{Law, LawConfig, LawKind};
-use dynservo::world::kinematic::{KinematicConfig, KinematicWorld};
-use dynservo::world::{ControlConfig, ControlMode};
+use dynservo::servo::ControlLoop;
+use dynservo::servo::{ControlConfig, ControlMode};
+use dynservo::world::{KinematicConfig, KinematicWorld};
 
 #[test]
 fn fig7_foe_clipped_then_aligned() {
@@ -161,7 +162,9 @@ fn vel20_converges(z0: f64, t0: [f64; 3]) -> bool {
         ..ControlConfig::default()
     };
     let mut w = KinematicWorld::new(&cfg, Intrinsics::report_default()).unwrap();
-    let run = w.run(&law, &control, |_| {});
+    let run = ControlLoop::new(&law, &control)
+        .run(&mut w, &mut ())
+        .unwrap();
     run.final_angle_deg < 0.1
 }
 
@@ -217,7 +220,9 @@ fn discrete_and_continuous_agree_for_vel22_at_the_goal() {
         };
         let mut w =
             KinematicWorld::new(&KinematicConfig::default(), Intrinsics::report_default()).unwrap();
-        let run = w.run(&law, &control, |_| {});
+        let run = ControlLoop::new(&law, &control)
+            .run(&mut w, &mut ())
+            .unwrap();
         assert!(
             run.final_angle_deg < 0.01,
             "{mode:?}: {}",

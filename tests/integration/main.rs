@@ -5,5 +5,6 @@ mod alloc;
 mod cli_errors;
 mod common;
 mod detection;
+mod golden;
 mod kinematic_paper;
 mod robot;

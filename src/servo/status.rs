@@ -1,4 +1,4 @@
-//! Classification of a finished run (shared by the kinematic and robot worlds).
+//! How a run ended: [`RunStatus`], and [`classify`] for runs the world did not stop.
 
 use super::{ControlConfig, TickRecord};
 use serde::Serialize;
