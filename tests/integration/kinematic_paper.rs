@@ -274,21 +274,25 @@ fn same_scenario_same_numbers() {
 }
 
 /// Regression pins: the final angle and status of every kinematic scenario.
+/// The values are the `final_angle_deg` of `dynservo run NAME --json` at
+/// commit b764ede (before the control-loop redesign, reproduced to the last
+/// bit since); the tolerance is relative, 10⁻⁶ of the value (Fig. 10 ends
+/// at exactly 0).
 #[test]
 fn final_angles_are_pinned() {
-    let pins: [(&str, f64, f64, &str); 5] = [
-        ("paper-fig7-foe", 1.207e-6, 1e-7, "converged"),
-        ("paper-fig8-accel", 179.752_03, 1e-4, "reversed"),
-        ("paper-fig9-vel20", 1.113_08e-3, 1e-7, "converged"),
-        ("paper-fig10-vel22", 0.0, 1e-9, "converged"),
+    let pins: [(&str, f64, &str); 5] = [
+        ("paper-fig7-foe", 1.207_418_269_725_733_3e-6, "converged"),
+        ("paper-fig8-accel", 179.752_034_616_260_86, "reversed"),
+        ("paper-fig9-vel20", 1.113_076_592_010_381_2e-3, "converged"),
+        ("paper-fig10-vel22", 0.0, "converged"),
         (
             "vel20-deep-scene",
-            113.538_07,
-            1e-4,
+            113.538_070_120_047_55,
             "degenerate:non_positive_w",
         ),
     ];
-    for (name, angle, tol, status) in pins {
+    for (name, angle, status) in pins {
+        let tol = 1e-6 * angle;
         let d = tmpdir(&format!("pin-{name}"));
         let s = run_builtin(name, &d);
         assert!(

@@ -8,3 +8,4 @@ mod detection;
 mod golden;
 mod kinematic_paper;
 mod robot;
+mod validation;

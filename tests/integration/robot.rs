@@ -223,25 +223,41 @@ fn render_and_estimate_commands() {
     assert_eq!(out.status.code(), Some(2));
 }
 
-/// Regression pins of every robot scenario's final angle (deterministic
-/// physics, rendering and estimation; the tolerance absorbs last-digit
-/// differences between optimisation levels).
+/// Regression pins of every robot scenario's final angle. The values are
+/// the `final_angle_deg` of `dynservo run NAME --json` at commit b764ede
+/// (before the control-loop redesign; the redesign reproduces them to the
+/// last bit, see golden.rs). Physics, rendering and estimation are
+/// deterministic, so the tolerance is relative (0.1% of the value): it
+/// absorbs last-digit differences between optimisation levels, not a change
+/// of behaviour.
 #[test]
 fn robot_final_angles_are_pinned() {
     let pins: [(&str, f64, &str); 7] = [
-        ("robot-foe", 0.2852, "converged"),
-        ("robot-vel20-discrete", 0.2267, "converged"),
-        ("robot-vel22-discrete", 0.2267, "converged"),
-        ("robot-vel20-continuous", 0.1755, "converged"),
-        ("robot-vel22-continuous", 0.5890, "max_iterations"),
-        ("robot-accel", 43.981, "fixation"),
-        ("robot-vel22-moving-box", 0.6794, "max_iterations"),
+        ("robot-foe", 0.285_175_322_638_822_4, "converged"),
+        ("robot-vel20-discrete", 0.226_675_584_847_006_3, "converged"),
+        ("robot-vel22-discrete", 0.226_675_584_847_006_3, "converged"),
+        (
+            "robot-vel20-continuous",
+            0.175_456_515_297_439_72,
+            "converged",
+        ),
+        (
+            "robot-vel22-continuous",
+            0.589_039_917_396_793_3,
+            "max_iterations",
+        ),
+        ("robot-accel", 43.981_289_693_603_806, "fixation"),
+        (
+            "robot-vel22-moving-box",
+            0.679_447_148_286_773_9,
+            "max_iterations",
+        ),
     ];
     for (name, angle, status) in pins {
         let d = tmpdir(&format!("pin-{name}"));
         let s = run_builtin(name, &d);
         assert!(
-            (s.final_angle_deg - angle).abs() <= 0.02,
+            (s.final_angle_deg - angle).abs() <= 1e-3 * angle,
             "{name}: {} vs pinned {angle}",
             s.final_angle_deg
         );
