@@ -237,6 +237,22 @@ pub(crate) fn half_tau_rotation(tau: f64, r: [f64; 2]) -> PanTilt {
     PanTilt::new(0.5 * (-tau * r[1]), 0.5 * (tau * r[0]))
 }
 
+/// `1/τc` from an affine observation (Eq. 17), checked positive and finite:
+/// the velocity laws multiply by τc, which needs an approaching camera.
+pub(crate) fn checked_tau(inv_tau: f64) -> Result<f64, Degeneracy> {
+    if !inv_tau.is_finite() {
+        return Err(Degeneracy::NonFinite { what: "1/τc" });
+    }
+    if inv_tau <= 0.0 {
+        return Err(Degeneracy::NonPositiveW { value: inv_tau });
+    }
+    let tau = 1.0 / inv_tau;
+    if !tau.is_finite() {
+        return Err(Degeneracy::NonFinite { what: "τc" });
+    }
+    Ok(tau)
+}
+
 #[cfg(test)]
 mod registry_tests {
     use super::*;
@@ -268,20 +284,4 @@ mod registry_tests {
             Err(Degeneracy::WrongObservation { law: "vel22" })
         );
     }
-}
-
-/// `1/τc` from an affine observation (Eq. 17), checked positive and finite:
-/// the velocity laws multiply by τc, which needs an approaching camera.
-pub(crate) fn checked_tau(inv_tau: f64) -> Result<f64, Degeneracy> {
-    if !inv_tau.is_finite() {
-        return Err(Degeneracy::NonFinite { what: "1/τc" });
-    }
-    if inv_tau <= 0.0 {
-        return Err(Degeneracy::NonPositiveW { value: inv_tau });
-    }
-    let tau = 1.0 / inv_tau;
-    if !tau.is_finite() {
-        return Err(Degeneracy::NonFinite { what: "τc" });
-    }
-    Ok(tau)
 }
