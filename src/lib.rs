@@ -23,4 +23,7 @@ pub mod robot;
 pub mod run;
 pub mod scenario;
 pub mod scene;
+mod simd;
+#[cfg(test)]
+mod simd_tests;
 pub mod world;

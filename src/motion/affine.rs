@@ -278,7 +278,8 @@ fn row_sums<W: RowWeight, const Q: bool>(
 }
 
 /// [`row_sums`] with AVX2 intrinsics: the same operations in the same order
-/// (8 lanes, multiply then add, lanes summed in order), hence bit-identical.
+/// (8 lanes, multiply then add, lanes summed in order), hence bit-identical
+/// (checked by the SIMD parity tests, `src/simd_tests.rs`).
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -440,8 +441,8 @@ pub fn accumulate<S: SampleWeights>(
     weights: &S,
 ) -> Moments {
     #[cfg(target_arch = "x86_64")]
-    if crate::motion::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked just above).
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
         return unsafe { accumulate_avx2(d, cam, threshold, roi, xs, weights) };
     }
     accumulate_impl::<S, false, false>(d, cam, threshold, roi, xs, weights)
@@ -459,8 +460,8 @@ pub fn accumulate_quadratic<S: SampleWeights>(
     weights: &S,
 ) -> Moments {
     #[cfg(target_arch = "x86_64")]
-    if crate::motion::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked just above).
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
         return unsafe { accumulate_quadratic_avx2(d, cam, threshold, roi, xs, weights) };
     }
     accumulate_impl::<S, false, true>(d, cam, threshold, roi, xs, weights)

@@ -114,8 +114,8 @@ pub fn compute_derivatives(
         return false;
     }
     #[cfg(target_arch = "x86_64")]
-    if crate::motion::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked just above).
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
         unsafe { derivatives_avx2(f0, f1, cell, scratch, out) };
         return true;
     }

@@ -180,8 +180,8 @@ pub fn count_signs(
     hist: &mut SignHistograms,
 ) -> SignCounts {
     #[cfg(target_arch = "x86_64")]
-    if crate::motion::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked just above).
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
         return unsafe {
             count_signs_avx2(d, cam, threshold, axis_cone_deg, rotation_per_frame, hist)
         };

@@ -26,6 +26,13 @@
 //! Rates are displacements per frame divided by the frame interval, i.e.
 //! focal units per unit time. [`synth`] makes test pairs with known motion,
 //! [`io`] reads PNG/PGM frames and [`report`] serves `dynservo estimate`.
+//!
+//! The hot loops (smoothing, derivatives, moment accumulation, warps, sign
+//! count) run an AVX2-compiled or intrinsics form when the CPU has AVX2 and
+//! a portable one otherwise (or with `DYNSERVO_SIMD=portable`); the results
+//! are bit-identical either way: every floating-point operation's order is
+//! fixed and no fused multiply-add is requested (checked by the SIMD parity
+//! tests, `src/simd_tests.rs`).
 
 pub mod affine;
 pub mod derivatives;
@@ -194,22 +201,6 @@ pub struct Estimator {
     robust: robust::RobustEstimator,
     have_weights: bool,
     foe_hist: foe::SignHistograms,
-}
-
-/// Whether the hot loops may run their AVX2-compiled copies (checked at run
-/// time, cached by the standard library). Results are bit-identical either
-/// way: the loops fix the order of every floating-point operation and no
-/// fused multiply-add is requested.
-#[inline]
-pub(crate) fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
 }
 
 /// Whether every sample is finite, without early exit so that it

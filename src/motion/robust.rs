@@ -166,6 +166,14 @@ impl RowWeight for TukeyRow {
     }
 }
 
+/// The Tukey weights the robust estimator hands to
+/// [`crate::motion::affine::accumulate`], for the SIMD parity tests
+/// (`src/simd_tests.rs`), which run the accumulation with them both ways.
+#[cfg(test)]
+pub(crate) fn tukey_weights(cam: Intrinsics, delta: [f64; 8], c: f32) -> impl SampleWeights {
+    TukeyWeights { cam, delta, c }
+}
+
 impl SampleWeights for TukeyWeights {
     type Row = TukeyRow;
     fn row(&self, _j: usize, y: f64) -> TukeyRow {

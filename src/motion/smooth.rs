@@ -36,8 +36,8 @@ pub fn smooth_into(src: &GrayImage, tmp: &mut Vec<f32>, out: &mut GrayImage) {
         return;
     }
     #[cfg(target_arch = "x86_64")]
-    if crate::motion::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked just above).
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
         unsafe { smooth_avx2(src, tmp, out) };
         return;
     }

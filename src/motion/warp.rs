@@ -23,8 +23,8 @@ pub fn warp_affine_into(
         return 0.0;
     }
     #[cfg(target_arch = "x86_64")]
-    if crate::motion::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked just above).
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
         return unsafe { warp_avx2(src, cam, a, out) };
     }
     warp_impl(src, cam, a, out)
@@ -94,8 +94,8 @@ pub fn warp_quadratic_into(
         return 0.0;
     }
     #[cfg(target_arch = "x86_64")]
-    if crate::motion::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked just above).
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
         return unsafe { warp_quadratic_avx2(src, cam, a, q, out) };
     }
     warp_quadratic_impl(src, cam, a, q, out)

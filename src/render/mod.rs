@@ -134,6 +134,10 @@ pub struct Renderer {
     samples: usize,
     lod_bias: f32,
     frame_index: u64,
+    /// Rasterize with the AVX2-compiled loop (`crate::simd::avx2()` at
+    /// construction, like the tile buffers and textures).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    avx2: bool,
     // Scratch.
     cam: Vec<CamVert>,
     codes: Vec<u32>,
@@ -182,7 +186,10 @@ fn bake(size: u32, t: &TextureSpec) -> MipTexture {
 impl Renderer {
     /// Builds the renderer: validates the camera and the scene, triangulates
     /// the geometry and bakes the textures (floor 1024², clutter and box 256²
-    /// texels with mip chains).
+    /// texels with mip chains). Whether the rasterizer and the textures
+    /// run their AVX2 or portable kernels (bit-identical results; the
+    /// `DYNSERVO_SIMD` environment variable forces the portable ones) is
+    /// decided here, once.
     pub fn new(k: Intrinsics, scene: &Scene) -> Result<Renderer, RenderError> {
         k.validate().map_err(RenderError::Camera)?;
         check_texture("floor", &scene.floor.texture)?;
@@ -332,6 +339,7 @@ impl Renderer {
             samples,
             lod_bias,
             frame_index: 0,
+            avx2: crate::simd::avx2(),
             cam: vec![CamVert::default(); nverts],
             codes: vec![0; nverts],
             bin_count: vec![0; tiles_x * tiles_y],
@@ -529,10 +537,11 @@ impl Renderer {
 
     fn raster_all(&mut self, frame: &mut Frame) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above). Only the
-            // instruction selection changes (no FMA contraction): the results
-            // are bit-identical to the generic path.
+        if self.avx2 {
+            // SAFETY: the CPU supports AVX2 (`simd::avx2()` checked it at
+            // construction). Only the instruction selection changes (no FMA
+            // contraction): the results are bit-identical to the generic
+            // path (checked by the SIMD parity tests, `src/simd_tests.rs`).
             unsafe { self.raster_all_avx2(frame) };
             return;
         }

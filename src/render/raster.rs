@@ -30,7 +30,8 @@
 //! With AVX2 (4 samples), the interior coverage loop and the search for the
 //! end of a wholly-owned run run 8 pixels per step, and an edge pixel tests
 //! and depth-tests its 4 samples as one vector, with explicit intrinsics
-//! (same operations, bit-identical to the portable code).
+//! (same operations, bit-identical to the portable code; checked by the
+//! SIMD parity tests, `src/simd_tests.rs`).
 //!
 //! Edge functions are evaluated directly (not incrementally) with
 //! sign-symmetric formulas, so a shared edge gives exactly opposite values in
@@ -344,7 +345,7 @@ pub struct TileBuf {
     pub slots: Vec<Slot>,
     /// Background id of the pending clear.
     bg_id: u16,
-    /// The CPU supports AVX2 (detected once by [`TileBuf::new`]).
+    /// Run the AVX2 kernels (`crate::simd::avx2()` in [`TileBuf::new`]).
     avx2: bool,
     /// A clear is pending: the depth, id and owner buffers still hold the
     /// previous tile (see [`TileBuf::clear`]).
@@ -362,7 +363,7 @@ impl TileBuf {
             gray: vec![0.0; TILE * TILE],
             slots: Vec::with_capacity(256),
             bg_id: 0,
-            avx2: super::texture::has_avx2(),
+            avx2: crate::simd::avx2(),
             pending: false,
         }
     }
@@ -900,8 +901,9 @@ struct EdgeRun<const E: usize> {
 
 /// Edge pixels of a row for 4 samples per pixel, the samples of each pixel
 /// tested as one 4-wide vector: the same operations (no FMA) as
-/// [`edge_px`], so bit-identical. `cq`, `cid` hold the pixels from tile
-/// column `i0` on, `sq`, `sid` their 4 samples each.
+/// [`edge_px`], so bit-identical (checked by `src/simd_tests.rs`). `cq`,
+/// `cid` hold the pixels from tile column `i0` on, `sq`, `sid` their 4
+/// samples each.
 ///
 /// # Safety
 /// The CPU must support AVX2; `sq.len() == sid.len() == 4 cq.len()` and
@@ -954,9 +956,10 @@ unsafe fn edge_run4_avx2<const E: usize>(
 
 /// The interior loop of [`cover_tile`] for 4 samples per pixel, 8 pixels
 /// per step with AVX2: the same operations (no FMA) and selects as the
-/// portable loop, so bit-identical results. `cq`, `cid` hold `n` pixels (a
-/// multiple of 8) starting at tile column `a`, `sq`, `sid` their `4 n`
-/// samples; `q = [px, q_row]` is the row's q plane, `ids = [id, bg_id]`.
+/// portable loop, so bit-identical results (checked by `src/simd_tests.rs`).
+/// `cq`, `cid` hold `n` pixels (a multiple of 8) starting at tile column
+/// `a`, `sq`, `sid` their `4 n` samples; `q = [px, q_row]` is the row's q
+/// plane, `ids = [id, bg_id]`.
 ///
 /// # Safety
 /// The CPU must support AVX2; `cq.len() == cid.len()`, a multiple of 8, and

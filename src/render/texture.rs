@@ -14,7 +14,8 @@
 //! with its right neighbour in one 32-bit word, so that a bilinear lookup is
 //! two 32-bit loads. With AVX2 the texel pairs of
 //! [`MipTexture::sample_lanes`] are fetched by 32-bit gathers (bit-identical
-//! to the portable loads).
+//! to the portable loads; checked by the SIMD parity tests,
+//! `src/simd_tests.rs`). The choice is made once per texture, at bake time.
 //!
 //! Texture coordinates are in level-0 texels; one texel is a quarter of the
 //! finest feature size ([`TEXELS_PER_FEATURE`]), so the finest octave's
@@ -62,7 +63,7 @@ pub struct MipTexture {
     offsets: Vec<usize>,
     /// Highest level index.
     max_level: u32,
-    /// The CPU supports AVX2 (detected once at bake time).
+    /// Gather with AVX2 (`crate::simd::avx2()` at bake time).
     avx2: bool,
 }
 
@@ -163,7 +164,7 @@ impl MipTexture {
             data,
             offsets,
             max_level,
-            avx2: has_avx2(),
+            avx2: crate::simd::avx2(),
         }
     }
 
@@ -257,7 +258,7 @@ impl MipTexture {
         }
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
-            // SAFETY: AVX2 is available (detected at bake time); every index is
+            // SAFETY: AVX2 is available (`simd::avx2()` at bake time); every index is
             // masked into `d` (`i0[k], i1[k] <= m`, and `d` has `m + 1` pairs).
             return unsafe { bilerp_gather(d, &i0, &i1, &tx, &ty) };
         }
@@ -307,7 +308,8 @@ impl MipTexture {
 
 /// The bilinear blend of [`MipTexture::bilinear_lanes`] with the texel
 /// pairs fetched by AVX2 gathers: same operations in the same order (no
-/// FMA), so bit-identical to the portable loads and [`unpack`].
+/// FMA), so bit-identical to the portable loads and [`unpack`] (checked by
+/// `src/simd_tests.rs`).
 ///
 /// # Safety
 /// The CPU must support AVX2 and every index in `i0` and `i1` must be below `d.len()`.
@@ -349,18 +351,6 @@ unsafe fn bilerp_gather(
         let mut r = [0f32; LANES];
         _mm256_storeu_ps(r.as_mut_ptr(), out);
         r
-    }
-}
-
-/// Whether the CPU supports AVX2 (false off x86-64).
-pub fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
     }
 }
 
