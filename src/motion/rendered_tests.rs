@@ -196,10 +196,17 @@ fn floor_plane_of_the_default_camera() {
     assert!((g[1] - want).abs() < 1e-9, "γ2 {} vs {want}", g[1]);
 }
 
+/// Both motion models, plain and robust, against the analytic planar flow
+/// of the rendered floor. (The name once claimed that the quadratic model
+/// removes the affine model's `q2 <y²>` bias on `a4`; it cannot show that
+/// here: summed over the three motions the robust `|Δa4|` is 4.8e-5 for the
+/// affine model and 5.0e-5 for the quadratic one, and on a bare, noise-free
+/// floor the two differ by less than their scatter (2–3e-5) too. The bias
+/// itself is checked on exact derivatives in
+/// `quadratic::tests::exact_quadratic_constraints_are_recovered_and_affine_is_biased`.)
 #[test]
-fn rendered_floor_quadratic_model_removes_the_affine_bias() {
+fn rendered_floor_estimates_meet_the_tolerance_with_both_models() {
     let mut worst = [0f64; 4]; // error / tolerance: LS affine, LS quad, robust affine, robust quad
-    let mut a4_robust = [0f64; 2]; // Σ |Δa4|: robust affine, robust quadratic
     let mut a4_worst_quad = 0f64; // robust quadratic |Δa4| / tolerance
     for (n, &m) in MOTIONS.iter().enumerate() {
         let p = render_pair(m, None, 1.0);
@@ -210,15 +217,30 @@ fn rendered_floor_quadratic_model_removes_the_affine_bias() {
         let (de, _) = a14_error(&ef, &truth);
         eprintln!("motion {n}: exact-flow fit vs analytic a1/a4 {de:.2e}, q {eq:?} vs {tq:?}");
         assert!(de < 2e-5, "motion {n}: exact-flow fit {ef:?} vs {truth:?}");
-        assert!(
-            (eq[1] - tq[1]).abs() < 0.02 * tq[1].abs() + 1e-6,
-            "{eq:?} {tq:?}"
-        );
+        // q1 and q2 within 2% (+1e-6; measured within 0.8% for q2 and 0.7%
+        // for the non-zero q1 of motions 1 and 2).
+        for c in 0..2 {
+            assert!(
+                (eq[c] - tq[c]).abs() < 0.02 * tq[c].abs() + 1e-6,
+                "q{}: {eq:?} {tq:?}",
+                c + 1
+            );
+        }
+        // The clutter barely moves the whole image's exact flow off the
+        // floor's, so comparing whole-image estimates with the floor truth
+        // is fair: measured max(|Δa1|, |Δa4|) = 0.11, 0.15, 0.14 of the
+        // tolerance for the three motions; asserted ≤ 0.25.
         let (af, _) = fit_exact_flow(&p, None);
+        let (de_all, tol) = a14_error(&af, &truth);
         eprintln!(
-            "motion {n}: exact-flow fit all valid pixels Δa1 {:.2e} Δa4 {:.2e}",
+            "motion {n}: exact-flow fit all valid pixels Δa1 {:.2e} Δa4 {:.2e} ({:.2} of the tolerance)",
             af.a1() - truth.a1(),
-            af.a4() - truth.a4()
+            af.a4() - truth.a4(),
+            de_all / tol
+        );
+        assert!(
+            de_all <= 0.25 * tol,
+            "motion {n}: whole-image exact flow off the floor's by {de_all:.2e} (tolerance {tol:.1e})"
         );
         let mut line = String::new();
         let cases = [
@@ -227,18 +249,13 @@ fn rendered_floor_quadratic_model_removes_the_affine_bias() {
             (Method::Robust, MotionModel::Affine),
             (Method::Robust, MotionModel::Quadratic),
         ];
-        let mut errs = [0f64; 4];
         for (c, &(method, model)) in cases.iter().enumerate() {
             let e = run(method, model, &p);
             let a = e.affine.unwrap();
             let (err, tol) = a14_error(&a, &truth);
-            errs[c] = err;
             worst[c] = worst[c].max(err / tol);
-            if method == Method::Robust {
-                a4_robust[c - 2] += (a.a4() - truth.a4()).abs();
-                if model == MotionModel::Quadratic {
-                    a4_worst_quad = a4_worst_quad.max((a.a4() - truth.a4()).abs() / tol);
-                }
+            if method == Method::Robust && model == MotionModel::Quadratic {
+                a4_worst_quad = a4_worst_quad.max((a.a4() - truth.a4()).abs() / tol);
             }
             assert_eq!(e.quadratic.is_some(), model == MotionModel::Quadratic);
             line += &format!(
@@ -254,12 +271,11 @@ fn rendered_floor_quadratic_model_removes_the_affine_bias() {
             tq[1]
         );
     }
-    let bias_gap = a4_robust[0] / a4_robust[1];
-    eprintln!("error/tolerance worst: LS affine {:.2}, LS quadratic {:.2}, robust affine {:.2}, robust quadratic {:.2}; robust affine/quadratic error ≥ {bias_gap:.1}×", worst[0], worst[1], worst[2], worst[3]);
+    eprintln!("error/tolerance worst: LS affine {:.2}, LS quadratic {:.2}, robust affine {:.2}, robust quadratic {:.2}", worst[0], worst[1], worst[2], worst[3]);
     // Pinned (measured with clutter, σ = 1, the default dense floor
     // texture): the robust estimators within the issue-3 tolerance (affine
-    // 0.43, quadratic 0.49); the single-step plain LS within 1.5× of it
-    // (affine 1.04, quadratic 1.18: biased by the displacement, §5.3). The
+    // 0.44, quadratic 0.49); the single-step plain LS within 1.5× of it
+    // (affine 1.16, quadratic 1.27: biased by the displacement, §5.3). The
     // q2 <y²> bias of the affine model (≈ 5e-5 on a4 on a bare floor with
     // the old low-contrast texture) is below the estimation noise here.
     assert!(a4_worst_quad <= 1.0, "robust quadratic a4: {a4_worst_quad}");
@@ -269,7 +285,6 @@ fn rendered_floor_quadratic_model_removes_the_affine_bias() {
         worst[0] <= 1.5 && worst[1] <= 1.5,
         "plain LS beyond 1.5× the tolerance"
     );
-    let _ = bias_gap;
 }
 
 #[test]
@@ -329,9 +344,13 @@ fn rendered_moving_box_robust_keeps_the_background_plain_ls_does_not() {
             ratio[c]
         );
     }
+    // Measured error/tolerance: plain LS 13.9 (quadratic) and 12.3
+    // (affine), robust 0.66 (quadratic) and 0.04 (affine).
     assert!(area > 0.06, "box covers {area}");
     assert!(ratio[1] <= 1.0, "robust quadratic lost the background");
+    assert!(ratio[3] <= 1.0, "robust affine lost the background");
     assert!(ratio[0] > 1.0, "plain LS quadratic not biased by the box");
+    assert!(ratio[2] > 1.0, "plain LS affine not biased by the box");
 }
 
 /// Sign-count FOE on rendered pure translations (floor, clutter): the error
@@ -386,11 +405,16 @@ fn rendered_sign_count_foe_accuracy() {
     };
     let k = crate::scene::default_intrinsics();
     let (wi, _) = k.focal_size();
-    let mut worst_default = 0f64;
-    for (name, cfg) in [
-        ("default", FoeConfig::default()),
-        ("report", report),
-        ("cone 30°", cone),
+    // Pinned, worst error as a fraction of the image width (measured:
+    // default 4.0% = 0.025 focal units ≈ 1.4°, report 3.4%, cone 30° 1.2%):
+    // each asserted within about 1.5× of its figure. With the default the
+    // error is mostly a shrinkage towards the image centre (the off-centre
+    // FOEs come out at 64–89% of their offset: the sign-count bias of
+    // Appendix 1); the axis cone removes most of it.
+    for (name, cfg, limit) in [
+        ("default", FoeConfig::default(), 0.06),
+        ("report", report, 0.05),
+        ("cone 30°", cone, 0.02),
     ] {
         let r = rendered_foe_errors(cfg);
         let mut s = String::new();
@@ -404,16 +428,11 @@ fn rendered_sign_count_foe_accuracy() {
             "rendered FOE {name}: worst error {worst:.4} focal ({:.1}% of width);{s}",
             100.0 * worst / wi
         );
-        if name == "default" {
-            worst_default = worst;
-        }
+        assert!(
+            worst < limit * wi,
+            "{name} FOE error {worst} focal units ({:.1}% of the width, limit {:.0}%)",
+            100.0 * worst / wi,
+            100.0 * limit
+        );
     }
-    // Pinned (measured 5.2% of the width, 0.033 focal units ≈ 1.9°): the
-    // default estimator within 6% of the image width of the true FOE on the
-    // rendered floor. The error is mostly vertical, towards the far (top)
-    // half, where the flow is smallest and noise flips most signs.
-    assert!(
-        worst_default < 0.06 * wi,
-        "default FOE error {worst_default}"
-    );
 }

@@ -324,6 +324,11 @@ fn sign_count_foe_default_meets_the_pinned_accuracy() {
     assert!(right_way, "an inside FOE pointed the wrong way");
     assert!(inside < 0.25, "inside error {inside} of width");
     assert!(angle < 20.0, "outside direction off by {angle}°");
+    // Pinned (measured 0 of 6): the sign fractions' bias towards ½
+    // (Appendix 1) keeps them off the 3% border, so the default never
+    // declares these outside FOEs outside; only their direction (`angle`)
+    // is right. Update this pin if the outside detection changes.
+    assert_eq!(flagged, 0, "outside FOEs flagged outside");
 }
 
 #[test]
@@ -338,15 +343,24 @@ fn sign_count_foe_options_measured() {
         axis_cone_deg: 30.0,
         ..Default::default()
     };
-    for (name, cfg, lim) in [
-        ("report formula", report, (0.01, 0.25, 20.0)),
-        ("cone 30°", cone, (0.01, 0.08, 15.0)),
+    // Limits: centre RMS, centre worst, inside worst (fractions of the
+    // width), outside angle (degrees), outside FOEs flagged (of 6).
+    // Measured: report formula 0.0082, 0.016, 0.156, 9.4°, 0 flagged; cone
+    // 30° 0.0072, 0.016, 0.036, 7.4°, 3 flagged (its sign fractions are
+    // less biased towards ½, so some reach the border).
+    for (name, cfg, lim, flags) in [
+        ("report formula", report, (0.01, 0.02, 0.25, 20.0), 0..=0),
+        ("cone 30°", cone, (0.01, 0.02, 0.08, 15.0), 3..=6),
     ] {
         let (centre, inside, right_way, angle, flagged) = foe_accuracy(cfg);
         eprintln!("FOE {name}: centre rms/max {:.4}/{:.4} W, inside {inside:.3} W, right way {right_way}, outside angle {angle:.1}°, flagged {flagged}/6", centre.0, centre.1);
         assert!(
-            centre.0 < lim.0 && inside < lim.1 && right_way && angle < lim.2,
+            centre.0 < lim.0 && centre.1 < lim.1 && inside < lim.2 && right_way && angle < lim.3,
             "{name}"
+        );
+        assert!(
+            flags.contains(&flagged),
+            "{name}: {flagged} of 6 outside FOEs flagged, expected {flags:?}"
         );
     }
 }

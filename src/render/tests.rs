@@ -595,7 +595,7 @@ fn convex_polygon_covers_exactly_what_its_triangle_fan_covers() {
         assert_eq!(fan.len(), m - 2);
         let cover = |setups: &[raster::Setup]| {
             let mut buf = TileBuf::new(4);
-            let mut out = (Vec::new(), Vec::new(), Vec::new());
+            let mut out = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             for ty in (0..h).step_by(TILE) {
                 for tx in (0..w).step_by(TILE) {
                     let (tw, th) = ((w - tx).min(TILE as i32), (h - ty).min(TILE as i32));
@@ -635,14 +635,15 @@ fn convex_polygon_covers_exactly_what_its_triangle_fan_covers() {
                                     .iter()
                                     .all(|&o| o != raster::NO_TRI),
                             );
+                            out.3.push(buf.gray[p]);
                         }
                     }
                 }
             }
             out
         };
-        let (pq, pid, pown) = cover(std::slice::from_ref(&poly));
-        let (fq, fid, fown) = cover(&fan);
+        let (pq, pid, pown, pgray) = cover(std::slice::from_ref(&poly));
+        let (fq, fid, fown, fgray) = cover(&fan);
         assert_eq!(pid, fid, "{m}-gon: centre coverage differs");
         assert_eq!(pown, fown, "{m}-gon: fully owned pixels differ");
         let inside = pid.iter().filter(|&&i| i == 7).count();
@@ -653,5 +654,18 @@ fn convex_polygon_covers_exactly_what_its_triangle_fan_covers() {
                 "{m}-gon depth {a} vs {b}"
             );
         }
+        // Shading: the fan's triangles share the surface's slot (the first
+        // triangle's attribute planes), so the gray levels agree up to the
+        // rounding of the planes: measured at most 1.8e-3 gray levels (the
+        // 24-gon; gray ≈ 120), asserted ≤ 0.01 in every pixel.
+        let worst = pgray
+            .iter()
+            .zip(&fgray)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0f32, f32::max);
+        assert!(
+            worst <= 0.01,
+            "{m}-gon shading differs by {worst} gray levels"
+        );
     }
 }
