@@ -26,4 +26,7 @@ pub mod run;
 pub mod scenario;
 pub mod scene;
 pub mod servo;
+mod simd;
+#[cfg(test)]
+mod simd_tests;
 pub mod world;
