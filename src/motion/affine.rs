@@ -718,6 +718,28 @@ pub fn affine_ls(
     mo.solve(cam, limits)
 }
 
+/// Plain least squares of §5.3 (affine, or quadratic with
+/// [`super::MotionModel::Quadratic`]) as a registered [`super::PairMethod`].
+#[derive(Debug, Clone, Copy)]
+pub struct PlainLeastSquares;
+
+impl super::PairMethod for PlainLeastSquares {
+    const NAME: &'static str = "affine";
+    const DELIVERS: crate::observation::ObservationKind =
+        crate::observation::ObservationKind::AffineWithRotation;
+
+    fn fit(ctx: &mut super::PairContext<'_>) -> Result<super::Fitted, Degeneracy> {
+        let (d, k, cfg) = (ctx.deriv, ctx.cam, ctx.cfg);
+        let (thr, lim) = (cfg.gradient_threshold, cfg.limits());
+        let fit = if cfg.model == super::MotionModel::Quadratic {
+            super::quadratic::quadratic_ls(d, k, thr, lim, ctx.xs)?
+        } else {
+            affine_ls(d, k, thr, lim, ctx.xs)?
+        };
+        Ok(super::Fitted::Affine(fit))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

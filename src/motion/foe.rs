@@ -343,6 +343,21 @@ pub fn foe_sign_count(
     foe_from_counts(&c, hist, cam, cfg, min_pixels).map(|f| (f, c))
 }
 
+/// The sign-count FOE of §4.1 as a registered [`super::PairMethod`].
+#[derive(Debug, Clone, Copy)]
+pub struct SignCountFoe;
+
+impl super::PairMethod for SignCountFoe {
+    const NAME: &'static str = "foe";
+    const DELIVERS: crate::observation::ObservationKind = crate::observation::ObservationKind::Foe;
+
+    fn fit(ctx: &mut super::PairContext<'_>) -> Result<super::Fitted, Degeneracy> {
+        let (f, counts) = ctx.foe.clone()?;
+        let used = (counts.x_pos + counts.x_neg).min(counts.y_pos + counts.y_neg);
+        Ok(super::Fitted::Foe(f, used))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -63,21 +63,97 @@ use crate::camera::Intrinsics;
 use crate::error::FieldError;
 use crate::image::GrayImage;
 use crate::observation::{
-    AffineObservation, AffineParams, Degeneracy, FoeObservation, Observation, PanTilt,
+    AffineObservation, AffineParams, Degeneracy, FoeObservation, Observation, ObservationKind,
+    PanTilt,
 };
 use derivatives::DerivativeScratch;
 use smooth::Smoother;
 
-/// Which dynamic image parameter the estimator delivers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
+/// One estimation method: turns the shared stages of a frame pair
+/// (smoothed frames, derivatives, sign-count FOE) into the dynamic image
+/// parameter a law observes. Implemented once per method, in that method's
+/// file, and registered with one line in [`methods!`].
+pub trait PairMethod {
+    /// The name used in scenario files and on the command line.
+    const NAME: &'static str;
+    /// The observation the method delivers to the laws.
+    const DELIVERS: ObservationKind;
+    /// Fits the parameter from the pair's shared stages.
+    fn fit(ctx: &mut PairContext<'_>) -> Result<Fitted, Degeneracy>;
+}
+
+/// What a method sees of a frame pair: the shared stages and the buffers
+/// it may reuse.
+pub struct PairContext<'a> {
+    /// The camera.
+    pub cam: &'a Intrinsics,
+    /// The estimator options.
+    pub cfg: &'a EstimatorConfig,
+    /// The smoothed first and second frames.
+    pub smoothed: [&'a GrayImage; 2],
+    /// Derivatives of the smoothed pair.
+    pub deriv: &'a Derivatives,
+    /// The sign-count FOE of §4.1 (computed for every method).
+    pub foe: &'a Result<(FoeObservation, foe::SignCounts), Degeneracy>,
+    /// Column positions scratch of the least-squares accumulation.
+    pub xs: &'a mut Vec<f32>,
+    /// The robust estimator's state (pyramids, weights).
+    pub robust: &'a mut robust::RobustEstimator,
+    /// Set when the robust estimator's weights are valid for this pair.
+    pub have_weights: &'a mut bool,
+}
+
+/// A method's result, per frame (the estimator divides by the interval).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fitted {
+    /// A focus of expansion and the samples whose signs were counted.
+    Foe(FoeObservation, usize),
+    /// Affine (and optionally quadratic) parameters.
+    Affine(AffineFit),
+}
+
+/// The registration of every method: `Variant => file::Type`. Generates
+/// [`Method`] (the closed choice of `[estimator] method` and `--method`) and
+/// its dispatch to the [`PairMethod`] implementations.
+macro_rules! methods {
+    ($($(#[$doc:meta])* $variant:ident => $m:ty,)*) => {
+        /// Which dynamic image parameter the estimator delivers (one variant
+        /// per registered method).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize)]
+        #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+        #[serde(rename_all = "lowercase")]
+        pub enum Method {
+            $($(#[$doc])* $variant,)*
+        }
+
+        impl Method {
+            /// Every registered method, in listing order.
+            pub const ALL: &'static [Method] = &[$(Method::$variant,)*];
+
+            /// The name used in scenario files and on the command line.
+            pub fn name(&self) -> &'static str {
+                match self { $(Method::$variant => <$m as PairMethod>::NAME,)* }
+            }
+
+            /// The observation the method delivers.
+            pub fn delivers(&self) -> ObservationKind {
+                match self { $(Method::$variant => <$m as PairMethod>::DELIVERS,)* }
+            }
+
+            fn fit(&self, ctx: &mut PairContext<'_>) -> Result<Fitted, Degeneracy> {
+                match self { $(Method::$variant => <$m as PairMethod>::fit(ctx),)* }
+            }
+        }
+    };
+}
+
+methods! {
     /// Sign-count focus of expansion (§4.1).
-    Foe,
+    Foe => foe::SignCountFoe,
     /// Affine parameters by plain least squares (§5.3).
-    Affine,
+    Affine => affine::PlainLeastSquares,
     /// Affine parameters by robust multiresolution estimation.
-    Robust,
+    Robust => robust::RobustMultiresolution,
 }
 
 /// Estimator options (scenario section `[estimator]`).
@@ -338,42 +414,27 @@ impl Estimator {
             rot_frame,
             &mut self.foe_hist,
         );
-        let rate = |fit: AffineFit| AffineParams(fit.params.0.map(|v| v / frame_interval));
-        match self.cfg.method {
-            Method::Foe => {
-                let (f, counts) = foe?;
-                Ok(Estimate {
-                    observation: Observation::Foe(f),
-                    foe: Some(f),
-                    affine: None,
-                    quadratic: None,
-                    pixels_used: (counts.x_pos + counts.x_neg).min(counts.y_pos + counts.y_neg),
-                    condition: None,
-                })
-            }
-            Method::Affine | Method::Robust => {
-                let quad = self.cfg.model == MotionModel::Quadratic;
-                let fit = if self.cfg.method == Method::Affine {
-                    let (d, lim) = (&self.deriv, self.cfg.limits());
-                    if quad {
-                        quadratic::quadratic_ls(d, &k, thr, lim, &mut self.xs)?
-                    } else {
-                        affine::affine_ls(d, &k, thr, lim, &mut self.xs)?
-                    }
-                } else {
-                    let fs = robust::FitSettings {
-                        cell: self.cfg.cell,
-                        threshold: thr,
-                        limits: self.cfg.limits(),
-                        model: self.cfg.model,
-                    };
-                    let r = self
-                        .robust
-                        .estimate(&self.s0, &self.s1, &k, &fs, &self.cfg.robust);
-                    self.have_weights = r.is_ok();
-                    r?
-                };
-                let params = rate(fit);
+        let mut ctx = PairContext {
+            cam: &k,
+            cfg: &self.cfg,
+            smoothed: [&self.s0, &self.s1],
+            deriv: &self.deriv,
+            foe: &foe,
+            xs: &mut self.xs,
+            robust: &mut self.robust,
+            have_weights: &mut self.have_weights,
+        };
+        match self.cfg.method.fit(&mut ctx)? {
+            Fitted::Foe(f, pixels_used) => Ok(Estimate {
+                observation: Observation::Foe(f),
+                foe: Some(f),
+                affine: None,
+                quadratic: None,
+                pixels_used,
+                condition: None,
+            }),
+            Fitted::Affine(fit) => {
+                let params = AffineParams(fit.params.0.map(|v| v / frame_interval));
                 if !params.is_finite() {
                     return Err(Degeneracy::NonFinite {
                         what: "affine parameters",
@@ -411,5 +472,23 @@ impl Estimator {
     /// and vector in pixels (per frame).
     pub fn normal_flow_arrows(&self, step: usize, out: &mut Vec<([f32; 2], [f32; 2])>) {
         normal_flow::normal_flow_arrows(&self.deriv, self.cfg.gradient_threshold, step, out);
+    }
+}
+
+#[cfg(test)]
+mod registry_tests {
+    use super::*;
+
+    #[test]
+    fn serde_names_are_the_registered_names() {
+        for m in Method::ALL {
+            let v: Method = serde_json::from_value(serde_json::json!(m.name())).unwrap();
+            assert_eq!(v, *m);
+        }
+        assert_eq!(Method::Foe.delivers(), ObservationKind::Foe);
+        assert_eq!(
+            Method::Robust.delivers(),
+            ObservationKind::AffineWithRotation
+        );
     }
 }

@@ -169,6 +169,30 @@ impl RowWeight for TukeyRow {
 /// The Tukey weights the robust estimator hands to
 /// [`crate::motion::affine::accumulate`], for the SIMD parity tests
 /// (`src/simd_tests.rs`), which run the accumulation with them both ways.
+/// The robust multiresolution estimator as a registered [`super::PairMethod`].
+#[derive(Debug, Clone, Copy)]
+pub struct RobustMultiresolution;
+
+impl super::PairMethod for RobustMultiresolution {
+    const NAME: &'static str = "robust";
+    const DELIVERS: crate::observation::ObservationKind =
+        crate::observation::ObservationKind::AffineWithRotation;
+
+    fn fit(ctx: &mut super::PairContext<'_>) -> Result<super::Fitted, Degeneracy> {
+        let cfg = ctx.cfg;
+        let fs = FitSettings {
+            cell: cfg.cell,
+            threshold: cfg.gradient_threshold,
+            limits: cfg.limits(),
+            model: cfg.model,
+        };
+        let [s0, s1] = ctx.smoothed;
+        let r = ctx.robust.estimate(s0, s1, ctx.cam, &fs, &cfg.robust);
+        *ctx.have_weights = r.is_ok();
+        Ok(super::Fitted::Affine(r?))
+    }
+}
+
 #[cfg(test)]
 pub(crate) fn tukey_weights(cam: Intrinsics, delta: [f64; 8], c: f32) -> impl SampleWeights {
     TukeyWeights { cam, delta, c }

@@ -18,7 +18,7 @@ mod validated;
 
 pub use locate::InputError;
 pub use sections::{CameraConfig, Meta, WorldKind};
-pub use validated::{method_delivers, robot_input_error, validate, ValidatedScenario};
+pub use validated::{robot_input_error, validate, ValidatedScenario};
 
 use crate::control::LawConfig;
 use crate::detect::DetectionConfig;

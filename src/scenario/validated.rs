@@ -5,7 +5,6 @@ use super::{InputError, LoadedScenario, WorldKind};
 use crate::camera::Intrinsics;
 use crate::control::Law;
 use crate::error::FieldError;
-use crate::motion::Method;
 use crate::observation::ObservationKind;
 use crate::robot::{RobotError, RobotModel};
 
@@ -36,14 +35,6 @@ impl ValidatedScenario {
     /// The camera intrinsics.
     pub fn camera(&self) -> Intrinsics {
         self.camera
-    }
-}
-
-/// The observation an estimator method delivers to the laws.
-pub fn method_delivers(m: Method) -> ObservationKind {
-    match m {
-        Method::Foe => ObservationKind::Foe,
-        Method::Affine | Method::Robust => ObservationKind::AffineWithRotation,
     }
 }
 
@@ -79,7 +70,7 @@ pub fn validate(loaded: LoadedScenario) -> Result<ValidatedScenario, InputError>
             .validate()
             .map_err(|e| at(e.in_section("estimator")))?;
         let kind = law.kind();
-        let have = method_delivers(sc.estimator.method);
+        let have = sc.estimator.method.delivers();
         if !kind.needs().satisfied_by(have) {
             let want = match kind.needs() {
                 ObservationKind::Foe => "\"foe\"",
@@ -88,11 +79,11 @@ pub fn validate(loaded: LoadedScenario) -> Result<ValidatedScenario, InputError>
             return Err(at(FieldError::new(
                 "estimator.method",
                 format!(
-                    "the {} law ({}) needs {}, but method {:?} delivers {}: use method = {want}",
+                    "the {} law ({}) needs {}, but method \"{}\" delivers {}: use method = {want}",
                     kind.name(),
                     kind.equation(),
                     kind.needs().describe(),
-                    sc.estimator.method,
+                    sc.estimator.method.name(),
                     have.describe()
                 ),
             )));

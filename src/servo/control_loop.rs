@@ -183,6 +183,15 @@ impl ControlLoop {
         world: &mut W,
         sink: &mut S,
     ) -> Result<RunOutcome, WorldError> {
+        let needs = self.law.kind().needs();
+        if let Some(have) = world.delivers().filter(|h| !needs.satisfied_by(*h)) {
+            return Err(WorldError(format!(
+                "the {} law needs {}, but the world delivers {}",
+                self.law.kind().name(),
+                needs.describe(),
+                have.describe()
+            )));
+        }
         sink.start(world);
         while !self.is_done() {
             self.tick(world, sink)?;

@@ -24,7 +24,7 @@
 use crate::camera::{FocalPoint, Intrinsics, Pose};
 use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector, Region};
 use crate::error::{finite, positive, FieldError};
-use crate::motion::{Estimator, EstimatorConfig, Method};
+use crate::motion::{Estimator, EstimatorConfig};
 use crate::observation::{ObservationKind, PanTilt};
 use crate::render::{Frame, Renderer};
 use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotWorld, StepReport};
@@ -444,10 +444,7 @@ impl RobotExperiment {
 
 impl World for RobotExperiment {
     fn delivers(&self) -> Option<ObservationKind> {
-        Some(match self.estimator.config().method {
-            Method::Foe => ObservationKind::Foe,
-            Method::Affine | Method::Robust => ObservationKind::AffineWithRotation,
-        })
+        Some(self.estimator.config().method.delivers())
     }
 
     /// (Settle,) render the pair, estimate, detect.
