@@ -1,5 +1,6 @@
 //! Argument types of the `dynservo` command (clap derive).
 
+use crate::motion::Method;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -37,6 +38,14 @@ pub enum Command {
         recording: String,
     },
     /// Estimate the FOE and the affine motion parameters from two frames.
+    ///
+    /// Exit status 2 with a message naming the file or flag on bad input:
+    /// a frame that cannot be read or decoded, frames smaller than the
+    /// estimator's minimum (5×5 pixels with the default derivative cell) or
+    /// of different sizes, invalid intrinsics. A numerical outcome on valid
+    /// frames is not an error: the report's `status` says `no_texture`,
+    /// `ill_conditioned`, `foe_at_infinity`, … (instead of `ok`) and the exit
+    /// status is 0.
     Estimate(EstimateArgs),
     /// Render one frame of a robot scenario's camera to an 8-bit gray PNG.
     Render {
@@ -79,9 +88,10 @@ pub struct EstimateArgs {
     /// Horizontal field of view in degrees (principal point at the centre; default 35).
     #[arg(long)]
     pub fov: Option<f64>,
-    /// `foe`, `affine` (plain least squares) or `robust`.
-    #[arg(long, default_value = "affine")]
-    pub method: String,
+    /// What to estimate: the sign-count FOE, the affine parameters by plain
+    /// least squares, or by robust multiresolution estimation.
+    #[arg(long, value_enum, default_value_t = Method::Affine)]
+    pub method: Method,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,

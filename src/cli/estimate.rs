@@ -3,7 +3,8 @@
 
 use super::args::EstimateArgs;
 use crate::camera::Intrinsics;
-use crate::motion::{estimate_files, Method};
+use crate::motion::report::{estimate_frames, read_pair};
+use crate::motion::EstimatorConfig;
 use crate::observation::PanTilt;
 use crate::run::RunError;
 use crate::scenario::{self, InputError, WorldKind};
@@ -13,38 +14,30 @@ fn input(source: &str, message: impl Into<String>) -> RunError {
     RunError::Input(InputError::plain(source, message))
 }
 
-/// Runs `dynservo estimate`.
+/// Runs `dynservo estimate`. Bad input (unreadable or undecodable frames,
+/// frames too small for the estimator or of different sizes, invalid
+/// intrinsics) is an [`InputError`] naming the file or flag (exit status 2);
+/// a numerical outcome on valid frames is the report's `status` (exit 0).
 pub fn estimate(a: &EstimateArgs) -> Result<(), RunError> {
-    let method = match a.method.as_str() {
-        "foe" => Method::Foe,
-        "affine" => Method::Affine,
-        "robust" => Method::Robust,
-        other => {
-            return Err(input(
-                "--method",
-                format!("unknown method {other:?} (foe, affine or robust)"),
-            ))
-        }
+    let cfg = EstimatorConfig {
+        method: a.method,
+        ..EstimatorConfig::default()
     };
-    let k = match (a.fx, a.fy, a.cx, a.cy, a.fov) {
-        (Some(fx), Some(fy), Some(cx), Some(cy), _) => Some((fx, fy, cx, cy)),
-        _ => None,
-    };
-    let (w, h) = crate::motion::io::read_gray(&a.frame1)
-        .map(|img| (img.width, img.height))
-        .map_err(|e| input(&a.frame1.display().to_string(), e.message))?;
-    let intrinsics = match (k, a.fov) {
-        (Some((fx, fy, cx, cy)), _) => Some(
+    let (f0, f1) = read_pair(&a.frame1, &a.frame2, &cfg)
+        .map_err(|e| input(&e.path.display().to_string(), e.message))?;
+    let (w, h) = (f0.width, f0.height);
+    let intrinsics = match (a.fx, a.fy, a.cx, a.cy, a.fov) {
+        (Some(fx), Some(fy), Some(cx), Some(cy), _) => Some(
             Intrinsics::new(w, h, fx, fy, cx, cy)
                 .map_err(|e| input("--fx/--fy/--cx/--cy", e.to_string()))?,
         ),
-        (None, Some(fov)) => Some(
+        (_, _, _, _, Some(fov)) => Some(
             Intrinsics::from_hfov(w, h, fov.to_radians())
                 .map_err(|e| input("--fov", e.to_string()))?,
         ),
-        (None, None) => None,
+        _ => None,
     };
-    let report = estimate_files(&a.frame1, &a.frame2, intrinsics, method)
+    let report = estimate_frames((&a.frame1, &f0), (&a.frame2, &f1), intrinsics, &cfg)
         .map_err(|e| input(&e.path.display().to_string(), e.message))?;
     if a.json {
         let text = serde_json::to_string(&report).map_err(|e| RunError::Failed(e.to_string()))?;
@@ -83,6 +76,9 @@ pub fn render(scenario_name: &str, out: &Path, frame: u32) -> Result<(), RunErro
         ))
     })?;
     let mut exp = crate::run::robot_experiment(&loaded, camera)?;
+    for w in exp.arm().warnings() {
+        eprintln!("warning: {w}");
+    }
     let mut rotation = PanTilt::ZERO;
     for k in 0..=frame {
         exp.iterate(k, &law, &mut rotation, None)

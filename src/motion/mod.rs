@@ -63,6 +63,7 @@ use smooth::Smoother;
 
 /// Which dynamic image parameter the estimator delivers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// Sign-count focus of expansion (§4.1).

@@ -1,9 +1,10 @@
 //! `dynservo estimate`: the estimators on a user's own pair of frames.
 
 use crate::camera::Intrinsics;
+use crate::image::GrayImage;
 use crate::motion::io::{read_gray, InputError};
 use crate::motion::{Estimator, EstimatorConfig, Method};
-use crate::observation::PanTilt;
+use crate::observation::{Degeneracy, PanTilt};
 use std::fmt;
 use std::path::Path;
 
@@ -19,7 +20,8 @@ pub struct EstimateReport {
     pub inv_tau: Option<f64>,
     /// Samples used by the chosen method.
     pub pixels_used: usize,
-    /// `"ok"` or a [`crate::observation::Degeneracy::code`].
+    /// `"ok"` or a [`crate::observation::Degeneracy::code`] of a numerical
+    /// outcome on valid frames (never `bad_input`: bad frames are errors).
     pub status: String,
     /// Condition number of the normal equations (affine methods).
     pub condition: Option<f64>,
@@ -71,25 +73,43 @@ impl fmt::Display for EstimateReport {
     }
 }
 
-/// Reads two frames (PNG/PGM/PPM, gray or colour) and estimates with the
-/// default configuration and `method`, one frame per time unit. Without
-/// intrinsics the principal point is the image centre and the horizontal
-/// field of view 35°. File problems (unreadable, unsupported, mismatched
-/// sizes, intrinsics of another size) are [`InputError`]s naming the file;
-/// numerical degeneracies are reported in `status`.
-pub fn estimate_files(
+/// Smallest width and height of a frame that the estimator accepts with
+/// configuration `cfg`: its 5 × 5 smoothing stencil and its `cell × cell`
+/// derivative cell must fit (the check [`Estimator::estimate`] makes; frames
+/// below it are bad input, never a status).
+pub fn min_frame_side(cfg: &EstimatorConfig) -> usize {
+    cfg.cell.max(5)
+}
+
+/// Reads two frames (PNG/PGM/PPM, gray or colour) for the estimator with
+/// configuration `cfg` and checks that they can form a pair: each readable
+/// and decodable, at least [`min_frame_side`] pixels on each side, and of the
+/// same size. Every failure is an [`InputError`] naming the file (both files
+/// when their sizes differ).
+pub fn read_pair(
     p0: &Path,
     p1: &Path,
-    intrinsics: Option<Intrinsics>,
-    method: Method,
-) -> Result<EstimateReport, InputError> {
+    cfg: &EstimatorConfig,
+) -> Result<(GrayImage, GrayImage), InputError> {
     let f0 = read_gray(p0)?;
     let f1 = read_gray(p1)?;
+    let min = min_frame_side(cfg);
+    for (p, f) in [(p0, &f0), (p1, &f1)] {
+        if f.width < min || f.height < min {
+            return Err(InputError::new(
+                p,
+                format!(
+                    "image is {}×{}, too small for the estimator (minimum {min}×{min} pixels)",
+                    f.width, f.height
+                ),
+            ));
+        }
+    }
     if (f0.width, f0.height) != (f1.width, f1.height) {
         return Err(InputError::new(
             p1,
             format!(
-                "size {}×{} differs from {} ({}×{})",
+                "size {}×{} differs from {} ({}×{}): the frames of a pair must have the same size",
                 f1.width,
                 f1.height,
                 p0.display(),
@@ -98,6 +118,40 @@ pub fn estimate_files(
             ),
         ));
     }
+    Ok((f0, f1))
+}
+
+/// Reads two frames (PNG/PGM/PPM, gray or colour) and estimates with the
+/// default configuration and `method`, one frame per time unit. Without
+/// intrinsics the principal point is the image centre and the horizontal
+/// field of view 35°. Bad input (unreadable or undecodable files, frames
+/// smaller than [`min_frame_side`], mismatched sizes, intrinsics that are
+/// invalid or of another size) is an [`InputError`] naming the file; a
+/// numerical outcome on valid frames (no texture, ill-conditioned, FOE at
+/// infinity, …) is reported in `status`.
+pub fn estimate_files(
+    p0: &Path,
+    p1: &Path,
+    intrinsics: Option<Intrinsics>,
+    method: Method,
+) -> Result<EstimateReport, InputError> {
+    let cfg = EstimatorConfig {
+        method,
+        ..EstimatorConfig::default()
+    };
+    let (f0, f1) = read_pair(p0, p1, &cfg)?;
+    estimate_frames((p0, &f0), (p1, &f1), intrinsics, &cfg)
+}
+
+/// Estimates on a pair of frames read by [`read_pair`] from the files
+/// `p0`, `p1` (used in messages) with configuration `cfg`, one frame per time
+/// unit; see [`estimate_files`] for what is an error and what a status.
+pub fn estimate_frames(
+    (p0, f0): (&Path, &GrayImage),
+    (p1, f1): (&Path, &GrayImage),
+    intrinsics: Option<Intrinsics>,
+    cfg: &EstimatorConfig,
+) -> Result<EstimateReport, InputError> {
     let cam = match intrinsics {
         Some(k) => {
             if (k.width, k.height) != (f0.width, f0.height) {
@@ -114,11 +168,8 @@ pub fn estimate_files(
         None => Intrinsics::from_hfov(f0.width, f0.height, 35f64.to_radians())
             .map_err(|e| InputError::new(p0, e.to_string()))?,
     };
-    let cfg = EstimatorConfig {
-        method,
-        ..EstimatorConfig::default()
-    };
-    let mut est = Estimator::new(cam, cfg).map_err(|e| InputError::new(p0, e.to_string()))?;
+    let mut est = Estimator::new(cam, cfg.clone())
+        .map_err(|e| InputError::new(p0, format!("cannot estimate on this image: {e}")))?;
     let mut rep = EstimateReport {
         foe: None,
         affine: None,
@@ -127,10 +178,10 @@ pub fn estimate_files(
         status: "ok".into(),
         condition: None,
         foe_outside: None,
-        method,
+        method: cfg.method,
         message: None,
     };
-    match est.estimate(&f0, &f1, 1.0, PanTilt::ZERO) {
+    match est.estimate(f0, f1, 1.0, PanTilt::ZERO) {
         Ok(e) => {
             rep.foe = e.foe.map(|f| [f.foe.x, f.foe.y]);
             rep.foe_outside = e.foe.map(|f| f.outside);
@@ -139,11 +190,19 @@ pub fn estimate_files(
             rep.pixels_used = e.pixels_used;
             rep.condition = e.condition;
         }
+        // The frames were checked by `read_pair`; should the estimator still
+        // find them unusable, that is bad input, not a numerical outcome.
+        Err(Degeneracy::BadInput { reason }) => {
+            return Err(InputError::new(
+                p0,
+                format!("with {}: {reason}", p1.display()),
+            ))
+        }
         Err(d) => {
-            if let crate::observation::Degeneracy::NoTexture { pixels_used } = d {
+            if let Degeneracy::NoTexture { pixels_used } = d {
                 rep.pixels_used = pixels_used;
             }
-            if let crate::observation::Degeneracy::IllConditioned { condition } = d {
+            if let Degeneracy::IllConditioned { condition } = d {
                 rep.condition = Some(condition);
             }
             rep.status = d.code().to_string();
@@ -204,6 +263,64 @@ mod tests {
         assert!(e.path == p1 && e.message.contains("differs"), "{e}");
         let e = estimate_files(Path::new("/no/such.pgm"), &p1, None, Method::Affine).unwrap_err();
         assert!(e.to_string().contains("/no/such.pgm"));
+        std::fs::remove_file(&p0).ok();
+        std::fs::remove_file(&p1).ok();
+    }
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("dynservo-est-{}-{name}", std::process::id()))
+    }
+
+    #[test]
+    fn frames_below_the_minimum_are_bad_input_naming_the_file() {
+        let cfg = EstimatorConfig::default();
+        let min = min_frame_side(&cfg);
+        assert_eq!(min, 5);
+        let (p0, p1) = (tmp("small0.png"), tmp("small1.png"));
+        for (w, h) in [(1, 1), (min - 1, 40), (40, min - 1)] {
+            let img = crate::image::GrayImage::new(w, h);
+            write_png_gray(&p0, &img).unwrap();
+            write_png_gray(&p1, &img).unwrap();
+            let e = estimate_files(&p0, &p1, None, Method::Affine).unwrap_err();
+            assert_eq!(e.path, p0, "{e}");
+            assert!(
+                e.message.contains("too small") && e.message.contains("minimum 5×5"),
+                "{e}"
+            );
+        }
+        // Only the second frame too small: that file is named.
+        write_png_gray(&p0, &crate::image::GrayImage::new(16, 16)).unwrap();
+        write_png_gray(&p1, &crate::image::GrayImage::new(2, 2)).unwrap();
+        let e = estimate_files(&p0, &p1, None, Method::Affine).unwrap_err();
+        assert_eq!(e.path, p1, "{e}");
+        // At the minimum the estimator runs: a uniform pair is a numerical
+        // outcome (no texture), never bad input, for every method.
+        let img = crate::image::GrayImage::new(min, min);
+        write_png_gray(&p0, &img).unwrap();
+        write_png_gray(&p1, &img).unwrap();
+        for m in [Method::Foe, Method::Affine, Method::Robust] {
+            let r = estimate_files(&p0, &p1, None, m).unwrap();
+            assert_eq!(r.status, "no_texture", "{m:?}: {r:?}");
+            assert!(r.message.is_some());
+        }
+        std::fs::remove_file(&p0).ok();
+        std::fs::remove_file(&p1).ok();
+    }
+
+    #[test]
+    fn undecodable_files_and_foreign_intrinsics_are_bad_input() {
+        let (p0, p1) = (tmp("bad0.png"), tmp("bad1.pgm"));
+        write_png_gray(&p0, &crate::image::GrayImage::new(16, 12)).unwrap();
+        std::fs::write(&p1, b"P5 16 12 255\n\x00").unwrap();
+        let e = estimate_files(&p0, &p1, None, Method::Affine).unwrap_err();
+        assert!(e.path == p1 && e.message.contains("truncated"), "{e}");
+        std::fs::write(&p1, b"not an image").unwrap();
+        let e = estimate_files(&p0, &p1, None, Method::Affine).unwrap_err();
+        assert!(e.path == p1 && e.message.contains("unsupported"), "{e}");
+        write_png_gray(&p1, &crate::image::GrayImage::new(16, 12)).unwrap();
+        let k = Intrinsics::from_hfov(32, 24, 0.6).unwrap();
+        let e = estimate_files(&p0, &p1, Some(k), Method::Affine).unwrap_err();
+        assert!(e.path == p0 && e.message.contains("intrinsics"), "{e}");
         std::fs::remove_file(&p0).ok();
         std::fs::remove_file(&p1).ok();
     }
