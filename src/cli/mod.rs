@@ -68,8 +68,14 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             Ok(())
         }
         Command::Inspect { recording } => {
-            let ins = crate::record::inspect::read(Path::new(&recording))
-                .map_err(|e| RunError::Input(InputError::plain(recording.clone(), e.0)))?;
+            // A truncated or corrupt recording still shows what could be read
+            // (stdout), then fails with the reason (stderr, status 2).
+            let ins = crate::record::inspect::read(Path::new(&recording)).map_err(|e| {
+                if let Some(partial) = e.partial() {
+                    print!("{partial}");
+                }
+                RunError::Input(InputError::plain(recording.clone(), e.message()))
+            })?;
             print!("{ins}");
             Ok(())
         }

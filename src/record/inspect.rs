@@ -8,8 +8,8 @@ use rerun::external::re_log_types::{LogMsg, TimelineName};
 use rerun::log::Chunk;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
-use std::io::BufReader;
-use std::path::Path;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
 
 /// What a recording holds.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -20,6 +20,8 @@ pub struct Inspection {
     pub series: BTreeMap<String, Vec<(i64, f64)>>,
     /// Number of iterations: the points of the per-iteration `plots/task/norm` series.
     pub iterations: usize,
+    /// Number of log messages decoded (every store, blueprint included).
+    pub messages: usize,
 }
 
 impl Inspection {
@@ -32,11 +34,20 @@ impl Inspection {
     pub fn final_angle_deg(&self) -> Option<f64> {
         self.series("plots/angle/deg")?.last().map(|p| p.1)
     }
+
+    /// Sorts the series and counts the iterations once every message is in.
+    fn finish(&mut self) {
+        for s in self.series.values_mut() {
+            s.sort_by_key(|p| p.0);
+        }
+        self.iterations = self.series("plots/task/norm").map_or(0, <[_]>::len);
+    }
 }
 
 impl fmt::Display for Inspection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "iterations: {}", self.iterations)?;
+        writeln!(f, "messages: {}", self.messages)?;
         match self.final_angle_deg() {
             Some(a) => writeln!(f, "final angle: {a:.4}°")?,
             None => writeln!(f, "final angle: (no plots/angle/deg series)")?,
@@ -52,38 +63,210 @@ impl fmt::Display for Inspection {
     }
 }
 
-/// Why a recording could not be read.
+/// Why a recording could not be read (`dynservo inspect` exits with status
+/// 2 on each). Every message names the file.
 #[derive(Debug, Clone, PartialEq)]
-pub struct InspectError(pub String);
+pub enum InspectError {
+    /// The file could not be opened or read (missing, a directory, no
+    /// permission).
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The system's message.
+        message: String,
+    },
+    /// The file is empty (0 bytes).
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file does not start like a Rerun recording.
+    NotRrd {
+        /// The file.
+        path: PathBuf,
+        /// What was found instead.
+        reason: String,
+    },
+    /// The file is a recording cut short: its last message is incomplete or
+    /// its end-of-stream marker is missing. `partial` is what could be read.
+    Truncated {
+        /// The file.
+        path: PathBuf,
+        /// Entities, series, iterations and messages read before the cut.
+        partial: Box<Inspection>,
+        /// Bytes decoded (the rest is an incomplete message).
+        bytes_decoded: u64,
+        /// Size of the file, bytes.
+        file_len: u64,
+    },
+    /// The file is a recording but a message in it cannot be decoded.
+    /// `partial` is what could be read before it.
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// Everything read before the bad message.
+        partial: Box<Inspection>,
+        /// The decoder's message.
+        reason: String,
+    },
+}
+
+impl InspectError {
+    /// The file the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            InspectError::Io { path, .. }
+            | InspectError::Empty { path }
+            | InspectError::NotRrd { path, .. }
+            | InspectError::Truncated { path, .. }
+            | InspectError::Corrupt { path, .. } => path,
+        }
+    }
+
+    /// What could be read before the error (truncated or corrupt recordings).
+    pub fn partial(&self) -> Option<&Inspection> {
+        match self {
+            InspectError::Truncated { partial, .. } | InspectError::Corrupt { partial, .. } => {
+                Some(partial)
+            }
+            _ => None,
+        }
+    }
+
+    /// The message without the file name.
+    pub fn message(&self) -> String {
+        let read = |p: &Inspection| {
+            format!(
+                "read {} messages, {} entities, {} iterations",
+                p.messages,
+                p.entities.len(),
+                p.iterations
+            )
+        };
+        match self {
+            InspectError::Io { message, .. } => format!("cannot read recording: {message}"),
+            InspectError::Empty { .. } => "empty file (0 bytes), not a recording".into(),
+            InspectError::NotRrd { reason, .. } => {
+                format!("not a Rerun recording (.rrd): {reason}")
+            }
+            InspectError::Truncated {
+                partial,
+                bytes_decoded,
+                file_len,
+                ..
+            } => format!(
+                "truncated recording: {} of {file_len} bytes decoded, {} (the end of the stream is missing)",
+                bytes_decoded,
+                read(partial)
+            ),
+            InspectError::Corrupt {
+                partial, reason, ..
+            } => format!("corrupt recording: {reason} (after {})", read(partial)),
+        }
+    }
+}
 
 impl fmt::Display for InspectError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
+        write!(f, "{}: {}", self.path().display(), self.message())
     }
 }
 
 impl std::error::Error for InspectError {}
 
-/// Decodes a `.rrd` file.
+/// Checks the first bytes of a file for the Rerun stream header's magic
+/// (`RRF2`, or the older `RRF0`, `RRF1`). `Ok(false)`: the file is a prefix
+/// of the magic (a recording cut within its first bytes).
+fn check_magic(path: &Path, head: &[u8]) -> Result<bool, InspectError> {
+    let magics =
+        std::iter::once(&re_log_encoding::RRD_FOURCC).chain(re_log_encoding::OLD_RRD_FOURCC);
+    let n = head.len().min(4);
+    if !magics.clone().any(|m| m[..n] == head[..n]) {
+        let shown: String = head[..n]
+            .iter()
+            .map(|&b| {
+                if b.is_ascii_graphic() {
+                    (b as char).to_string()
+                } else {
+                    format!("\\x{b:02x}")
+                }
+            })
+            .collect();
+        return Err(InspectError::NotRrd {
+            path: path.to_path_buf(),
+            reason: format!("it starts with `{shown}`, not with the magic bytes `RRF2`"),
+        });
+    }
+    Ok(n == 4)
+}
+
+/// Decodes a `.rrd` file. A missing or unreadable file, an empty one, one
+/// that is not a recording, and a recording cut short or corrupt are each a
+/// distinct [`InspectError`]; the last two carry what could be read.
 pub fn read(path: &Path) -> Result<Inspection, InspectError> {
-    let file = std::fs::File::open(path)
-        .map_err(|e| InspectError(format!("{}: cannot open recording: {e}", path.display())))?;
-    let decoder = Decoder::<LogMsg>::decode_eager(BufReader::new(file))
-        .map_err(|e| InspectError(format!("{}: not a Rerun recording: {e}", path.display())))?;
+    let io = |e: std::io::Error| InspectError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if meta.is_dir() {
+        return Err(InspectError::Io {
+            path: path.to_path_buf(),
+            message: "is a directory".into(),
+        });
+    }
+    let file_len = meta.len();
+    if file_len == 0 {
+        return Err(InspectError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut head = [0u8; 4];
+    let n = file.read(&mut head).map_err(io)?;
+    let truncated = |partial: Inspection, bytes_decoded: u64| InspectError::Truncated {
+        path: path.to_path_buf(),
+        partial: Box::new(partial),
+        bytes_decoded,
+        file_len,
+    };
+    if !check_magic(path, &head[..n])? {
+        return Err(truncated(Inspection::default(), 0));
+    }
+    file.seek(SeekFrom::Start(0)).map_err(io)?;
+    let mut decoder = Decoder::<LogMsg>::decode_eager(BufReader::new(file)).map_err(|e| {
+        InspectError::NotRrd {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        }
+    })?;
     let scalar = rerun::Scalars::descriptor_scalars().component;
     let iteration = TimelineName::from("iteration");
     let mut out = Inspection::default();
-    for msg in decoder {
-        let msg =
-            msg.map_err(|e| InspectError(format!("{}: corrupt recording: {e}", path.display())))?;
+    let corrupt = |mut partial: Inspection, reason: String| {
+        partial.finish();
+        InspectError::Corrupt {
+            path: path.to_path_buf(),
+            partial: Box::new(partial),
+            reason,
+        }
+    };
+    for msg in decoder.by_ref() {
+        let msg = match msg {
+            Ok(m) => m,
+            Err(e) => return Err(corrupt(out, e.to_string())),
+        };
+        out.messages += 1;
         let LogMsg::ArrowMsg(store, arrow) = msg else {
             continue;
         };
         if !store.is_recording() {
             continue;
         }
-        let chunk = Chunk::from_arrow_msg(&arrow)
-            .map_err(|e| InspectError(format!("{}: bad chunk: {e}", path.display())))?;
+        let chunk = match Chunk::from_arrow_msg(&arrow) {
+            Ok(c) => c,
+            Err(e) => return Err(corrupt(out, format!("bad chunk: {e}"))),
+        };
         let entity = chunk.entity_path().to_string();
         let entity = entity.trim_start_matches('/').to_string();
         if entity.starts_with("__") {
@@ -107,9 +290,133 @@ pub fn read(path: &Path) -> Result<Inspection, InspectError> {
         let s = out.series.entry(entity).or_default();
         s.extend(times.into_iter().zip(values));
     }
-    for s in out.series.values_mut() {
-        s.sort_by_key(|p| p.0);
+    out.finish();
+    // The decoder stops silently at the end of the input: bytes left over
+    // are an incomplete message, and a stream without its footer (written
+    // by the encoder when the recording is closed) was cut at a message
+    // boundary.
+    let decoded = decoder.num_bytes_processed();
+    let has_footer = decoder.rrd_manifests().is_ok_and(|m| !m.is_empty());
+    if decoded < file_len || !has_footer {
+        return Err(truncated(out, decoded));
     }
-    out.iterations = out.series("plots/task/norm").map_or(0, <[_]>::len);
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::{run_scenario, RunOptions};
+
+    fn tmpdir(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("dynservo-inspect-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// Writes the recording of the kinematic `paper-fig7-foe` into `dir`.
+    fn recording(dir: &Path) -> PathBuf {
+        let loaded = crate::scenario::load("paper-fig7-foe").unwrap();
+        let out = dir.join("fig7.rrd");
+        let opts = RunOptions {
+            out: Some(out.clone()),
+            csv: None,
+            json: None,
+            spawn: false,
+        };
+        run_scenario(&loaded, &opts, |_| {}).unwrap();
+        out
+    }
+
+    #[test]
+    fn empty_missing_and_foreign_files_are_told_apart() {
+        let d = tmpdir("kinds");
+        let empty = d.join("empty.rrd");
+        std::fs::write(&empty, b"").unwrap();
+        let e = read(&empty).unwrap_err();
+        assert!(matches!(e, InspectError::Empty { .. }), "{e:?}");
+        assert!(e.to_string().contains("empty.rrd") && e.to_string().contains("empty file"));
+        let missing = d.join("missing.rrd");
+        let e = read(&missing).unwrap_err();
+        assert!(matches!(e, InspectError::Io { .. }), "{e:?}");
+        assert!(e.to_string().contains("missing.rrd") && e.to_string().contains("cannot read"));
+        let e = read(&d).unwrap_err();
+        assert!(matches!(e, InspectError::Io { .. }), "{e:?}");
+        for (name, bytes) in [
+            ("scenario.toml", &b"[scenario]\nname = \"x\"\n"[..]),
+            ("x.png", &b"\x89PNG\r\n\x1a\n"[..]),
+            ("one", &b"x"[..]),
+        ] {
+            let p = d.join(name);
+            std::fs::write(&p, bytes).unwrap();
+            let e = read(&p).unwrap_err();
+            assert!(matches!(e, InspectError::NotRrd { .. }), "{name}: {e:?}");
+            assert!(
+                e.to_string().contains(name) && e.to_string().contains("not a Rerun recording")
+            );
+        }
+        // Right magic, garbage after it: not a stream header.
+        let p = d.join("magic.rrd");
+        std::fs::write(&p, b"RRF2 this is not a stream header at all").unwrap();
+        let e = read(&p).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                InspectError::NotRrd { .. } | InspectError::Corrupt { .. }
+            ),
+            "{e:?}"
+        );
+        std::fs::remove_dir_all(&d).ok();
+    }
+
+    #[test]
+    fn truncated_recordings_report_what_was_read() {
+        let d = tmpdir("truncated");
+        let full_path = recording(&d);
+        let bytes = std::fs::read(&full_path).unwrap();
+        let full = read(&full_path).unwrap();
+        assert_eq!(full.iterations, 100);
+        let p = d.join("cut.rrd");
+        let cut_read = |cut: usize| {
+            std::fs::write(&p, &bytes[..cut]).unwrap();
+            let e = read(&p).unwrap_err();
+            let InspectError::Truncated {
+                partial,
+                bytes_decoded,
+                file_len,
+                ..
+            } = &e
+            else {
+                panic!("cut at {cut}: {e:?}");
+            };
+            assert_eq!(*file_len, cut as u64);
+            assert!(*bytes_decoded <= cut as u64, "cut at {cut}: {e}");
+            assert!(partial.messages <= full.messages, "cut at {cut}");
+            assert!(partial.iterations <= full.iterations, "cut at {cut}");
+            let msg = e.to_string();
+            assert!(
+                msg.contains("cut.rrd") && msg.contains("truncated recording"),
+                "{msg}"
+            );
+            (partial.as_ref().clone(), *bytes_decoded)
+        };
+        // Within the magic, within the stream header, within the first
+        // message, and one byte short of the end (inside the footer).
+        for cut in [2, 12, 100, bytes.len() - 1] {
+            cut_read(cut);
+        }
+        // The first 60%: cut inside a message; what came before it is read.
+        let (partial, decoded) = cut_read(bytes.len() * 6 / 10);
+        assert!(decoded < (bytes.len() * 6 / 10) as u64);
+        assert!(partial.messages > 0 && partial.messages < full.messages);
+        assert!(!partial.entities.is_empty() && partial.entities.is_subset(&full.entities));
+        // Cut exactly after the last whole message: no bytes left over, but
+        // the end-of-stream marker is missing.
+        let (at_boundary, decoded_again) = cut_read(decoded as usize);
+        assert_eq!(decoded_again, decoded);
+        assert_eq!(at_boundary, partial);
+        std::fs::remove_dir_all(&d).ok();
+    }
 }
