@@ -33,6 +33,9 @@ pub struct RobotModel {
     pub root_link: usize,
     /// Visuals of every link, in the order of `robot.links`.
     pub visuals: Vec<LinkVisuals>,
+    /// Problems found while loading that do not stop the run (a visual mesh
+    /// that cannot be found, see [`link_visuals`]), one sentence each.
+    pub warnings: Vec<String>,
 }
 
 /// Extracts `Line: N, Column: M` from an XML parser message, when present.
@@ -247,7 +250,8 @@ impl RobotModel {
         let actuated: [usize; 6] = act
             .try_into()
             .map_err(|_| structure("internal: chain".into()))?;
-        let visuals = link_visuals(&robot, urdf_dir);
+        let mut warnings = Vec::new();
+        let visuals = link_visuals(&robot, urdf_dir, &mut warnings);
         Ok(Self {
             robot,
             file: file.to_string(),
@@ -256,6 +260,7 @@ impl RobotModel {
             camera_link,
             root_link,
             visuals,
+            warnings,
         })
     }
 

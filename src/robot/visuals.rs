@@ -44,8 +44,8 @@ pub enum VisualShape {
         path: PathBuf,
         /// Per-axis scale.
         scale: [f64; 3],
-        /// Whether the resolved file exists (a missing mesh is not an error:
-        /// it only cannot be drawn).
+        /// Whether the resolved file exists (always true in the output of
+        /// [`link_visuals`], which replaces a missing mesh, with a warning).
         exists: bool,
     },
 }
@@ -114,48 +114,106 @@ fn colour_of(m: &Option<urdf_rs::Material>, robot: &urdf_rs::Robot) -> Option<[f
     Some([v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32])
 }
 
+/// A URDF geometry as a [`VisualShape`]; `Err` carries the resolved path of
+/// a mesh file that does not exist.
+fn shape_of(g: &urdf_rs::Geometry, urdf_dir: &Path) -> Result<VisualShape, PathBuf> {
+    Ok(match g {
+        urdf_rs::Geometry::Box { size } => VisualShape::Box { size: size.0 },
+        urdf_rs::Geometry::Cylinder { radius, length } => VisualShape::Cylinder {
+            radius: *radius,
+            length: *length,
+        },
+        urdf_rs::Geometry::Capsule { radius, length } => VisualShape::Capsule {
+            radius: *radius,
+            length: *length,
+        },
+        urdf_rs::Geometry::Sphere { radius } => VisualShape::Sphere { radius: *radius },
+        urdf_rs::Geometry::Mesh { filename, scale } => {
+            let (path, exists) = resolve_mesh_path(filename, urdf_dir);
+            if !exists {
+                return Err(path);
+            }
+            VisualShape::Mesh {
+                path,
+                scale: scale.map(|s| s.0).unwrap_or([1.0; 3]),
+                exists,
+            }
+        }
+    })
+}
+
 /// The visuals of every link of `robot`, in the order of `robot.links`.
-pub fn link_visuals(robot: &urdf_rs::Robot, urdf_dir: &Path) -> Vec<LinkVisuals> {
-    robot
-        .links
-        .iter()
-        .map(|link| LinkVisuals {
-            name: link.name.clone(),
-            visuals: link
-                .visual
-                .iter()
-                .map(|v| {
-                    let shape = match &v.geometry {
-                        urdf_rs::Geometry::Box { size } => VisualShape::Box { size: size.0 },
-                        urdf_rs::Geometry::Cylinder { radius, length } => VisualShape::Cylinder {
-                            radius: *radius,
-                            length: *length,
-                        },
-                        urdf_rs::Geometry::Capsule { radius, length } => VisualShape::Capsule {
-                            radius: *radius,
-                            length: *length,
-                        },
-                        urdf_rs::Geometry::Sphere { radius } => {
-                            VisualShape::Sphere { radius: *radius }
-                        }
-                        urdf_rs::Geometry::Mesh { filename, scale } => {
-                            let (path, exists) = resolve_mesh_path(filename, urdf_dir);
-                            VisualShape::Mesh {
-                                path,
-                                scale: scale.map(|s| s.0).unwrap_or([1.0; 3]),
-                                exists,
-                            }
-                        }
+///
+/// A visual mesh that cannot be found is not an error: it is dropped with a
+/// warning in `warnings` naming the link, the file as written and where it
+/// was looked for. A link left without any visual then falls back to its
+/// collision shapes (those that can be drawn), or to nothing.
+pub fn link_visuals(
+    robot: &urdf_rs::Robot,
+    urdf_dir: &Path,
+    warnings: &mut Vec<String>,
+) -> Vec<LinkVisuals> {
+    let mut out = Vec::with_capacity(robot.links.len());
+    for link in &robot.links {
+        let mut visuals = Vec::new();
+        // (file as written, resolved path, colour) of each missing mesh.
+        let mut missing = Vec::new();
+        for v in &link.visual {
+            let rgba = colour_of(&v.material, robot);
+            match shape_of(&v.geometry, urdf_dir) {
+                Ok(shape) => visuals.push(VisualGeom {
+                    shape,
+                    origin: pose_from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
+                    rgba,
+                }),
+                Err(path) => {
+                    let written = match &v.geometry {
+                        urdf_rs::Geometry::Mesh { filename, .. } => filename.clone(),
+                        _ => String::new(),
                     };
-                    VisualGeom {
-                        shape,
-                        origin: pose_from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
-                        rgba: colour_of(&v.material, robot),
-                    }
+                    missing.push((written, path, rgba));
+                }
+            }
+        }
+        let fallback = if visuals.is_empty() && !missing.is_empty() {
+            let rgba = missing[0].2;
+            link.collision
+                .iter()
+                .filter_map(|c| {
+                    Some(VisualGeom {
+                        shape: shape_of(&c.geometry, urdf_dir).ok()?,
+                        origin: pose_from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0),
+                        rgba,
+                    })
                 })
-                .collect(),
-        })
-        .collect()
+                .collect()
+        } else {
+            Vec::new()
+        };
+        for (written, path, _) in &missing {
+            let shown = std::path::absolute(path).unwrap_or_else(|_| path.clone());
+            let consequence = if !visuals.is_empty() {
+                "drawing its other visuals".to_string()
+            } else if fallback.len() == 1 {
+                "using its collision shape".to_string()
+            } else if !fallback.is_empty() {
+                format!("using its {} collision shapes", fallback.len())
+            } else {
+                "the link has no visual".to_string()
+            };
+            warnings.push(format!(
+                "link `{}`: visual mesh `{written}` not found (resolved to {}); {consequence}",
+                link.name,
+                shown.display()
+            ));
+        }
+        visuals.extend(fallback);
+        out.push(LinkVisuals {
+            name: link.name.clone(),
+            visuals,
+        });
+    }
+    out
 }
 
 #[cfg(test)]

@@ -548,6 +548,13 @@ impl RobotWorld {
         self.time += h;
     }
 
+    /// Problems found while loading the robot that did not stop it (a
+    /// visual mesh that cannot be found), one sentence each naming the link
+    /// and the file; for the user to see (`run`, `validate`, `render`).
+    pub fn warnings(&self) -> &[String] {
+        &self.model.warnings
+    }
+
     /// Visual geometry of every URDF link (order of `model().robot.links`),
     /// stable over the run: log it once.
     pub fn link_visuals(&self) -> &[LinkVisuals] {

@@ -463,3 +463,103 @@ fn arm_collision_shapes_are_optional() {
         .unwrap();
     assert!(r.mean_linear_error < 0.01, "{r:?}");
 }
+
+/// A URDF whose visual meshes cannot be found still loads: each missing mesh
+/// is a warning naming the link and the file, and the link falls back to
+/// its collision shape or to nothing.
+#[test]
+fn missing_visual_meshes_are_warnings_with_a_fallback() {
+    use crate::robot::VisualShape;
+    let dir = std::env::temp_dir().join(format!("dynservo-robot-missing-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("meshes")).unwrap();
+    std::fs::write(dir.join("meshes/present.stl"), b"solid x\nendsolid x\n").unwrap();
+    let link = |name: &str, body: &str| {
+        format!(
+            "  <link name=\"{name}\">{body}</link>\n  <joint name=\"fix_{name}\" type=\"fixed\"><parent link=\"l6\"/><child link=\"{name}\"/></joint>\n"
+        )
+    };
+    let mesh = |f: &str| format!("<geometry><mesh filename=\"{f}\"/></geometry>");
+    let extra = [
+        link(
+            "wrist",
+            &format!(
+                "<visual>{}</visual><collision><origin xyz=\"0 0 0.05\"/><geometry><box size=\"0.1 0.2 0.3\"/></geometry></collision>",
+                mesh("meshes/x.stl")
+            ),
+        ),
+        link("bare", &format!("<visual>{}</visual>", mesh("package://nopkg/y.stl"))),
+        link(
+            "mixed",
+            &format!(
+                "<visual>{}</visual><visual>{}</visual>",
+                mesh("meshes/present.stl"),
+                mesh("meshes/gone.stl")
+            ),
+        ),
+        link(
+            "shown",
+            &format!("<visual>{}</visual>", mesh("meshes/present.stl")),
+        ),
+    ]
+    .concat();
+    std::fs::write(dir.join("arm.urdf"), urdf6(&extra, "revolute")).unwrap();
+    let cfg = RobotConfig {
+        urdf: "arm.urdf".into(),
+        drive: Drive::Kinematic,
+        q_start: [0.0; 6],
+        ..Default::default()
+    };
+    let w = RobotWorld::new(&cfg, &dir).unwrap();
+    let warnings = w.warnings();
+    assert_eq!(warnings.len(), 3, "{warnings:?}");
+    let abs = std::path::absolute(&dir).unwrap();
+    assert_eq!(
+        warnings[0],
+        format!(
+            "link `wrist`: visual mesh `meshes/x.stl` not found (resolved to {}); using its collision shape",
+            abs.join("meshes/x.stl").display()
+        )
+    );
+    assert!(
+        warnings[1].starts_with("link `bare`: visual mesh `package://nopkg/y.stl` not found")
+            && warnings[1].ends_with("; the link has no visual"),
+        "{}",
+        warnings[1]
+    );
+    assert!(
+        warnings[2].starts_with("link `mixed`: visual mesh `meshes/gone.stl` not found")
+            && warnings[2].ends_with("; drawing its other visuals"),
+        "{}",
+        warnings[2]
+    );
+    let visuals = |name: &str| {
+        &w.link_visuals()
+            .iter()
+            .find(|l| l.name == name)
+            .unwrap()
+            .visuals
+    };
+    let wrist = visuals("wrist");
+    assert_eq!(wrist.len(), 1);
+    assert_eq!(
+        wrist[0].shape,
+        VisualShape::Box {
+            size: [0.1, 0.2, 0.3]
+        }
+    );
+    assert!((wrist[0].origin.translation.z - 0.05).abs() < 1e-12);
+    assert!(visuals("bare").is_empty());
+    for name in ["mixed", "shown"] {
+        let v = visuals(name);
+        assert_eq!(v.len(), 1, "{name}");
+        assert!(
+            matches!(&v[0].shape, VisualShape::Mesh { path, exists: true, .. } if path.ends_with("meshes/present.stl")),
+            "{name}: {:?}",
+            v[0].shape
+        );
+    }
+    // The built-in arm has no meshes: nothing to warn about.
+    assert!(world(Drive::Kinematic).warnings().is_empty());
+    std::fs::remove_dir_all(&dir).ok();
+}
