@@ -15,7 +15,7 @@
 //! Tukey's biweight of the normal-flow residual (so that the moving object
 //! does not bias the floor). A static point may lie above the fitted plane
 //! (clutter on the floor: nearer, larger `k`) by the configured
-//! `near_fraction` and below it by `far_fraction`, so that its `k` lies in
+//! `magnitude.plane.near_fraction` and below it by `far_fraction`, so that its `k` lies in
 //! `[k(p)(1 − far), k(p)(1 + near)]` ([`RadialModel`]). When the fit fails,
 //! the whole-image divergence bounds `k` globally (`[W/Z_max, W/Z_min]`,
 //! Eq. 17) and without it only the sign test remains.
@@ -71,12 +71,12 @@ impl RadialModel {
     /// inv_tau_frame · Z_ref`, the interval `[WΔt/Z_max, WΔt/Z_min]`, widened by
     /// the configured margin.
     pub fn bounded(foe: FocalPoint, inv_tau_frame: f64, cfg: &DetectionConfig) -> Self {
-        let w = inv_tau_frame * cfg.reference_depth;
-        let m = cfg.magnitude_margin;
+        let w = inv_tau_frame * cfg.magnitude.reference_depth;
+        let m = cfg.magnitude.margin;
         Self {
             foe,
-            k_lo: (w / cfg.max_depth * (1.0 - m)).max(0.0),
-            k_hi: w / cfg.min_depth * (1.0 + m),
+            k_lo: (w / cfg.magnitude.max_depth * (1.0 - m)).max(0.0),
+            k_hi: w / cfg.magnitude.min_depth * (1.0 + m),
             plane: None,
             plane_factors: (0.0, f64::INFINITY),
         }
@@ -89,8 +89,8 @@ impl RadialModel {
         let (x0, x1, y0, y1) = cam.focal_bounds();
         let ks = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
             .map(|(x, y)| (c[0] + c[1] * x + c[2] * y).max(0.0));
-        let lo = 1.0 - cfg.far_fraction;
-        let hi = 1.0 + cfg.near_fraction;
+        let lo = 1.0 - cfg.magnitude.plane.far_fraction;
+        let hi = 1.0 + cfg.magnitude.plane.near_fraction;
         Self {
             foe,
             k_lo: ks.iter().copied().fold(f64::INFINITY, f64::min) * lo,
@@ -300,18 +300,18 @@ pub fn data_energies(
         return counts;
     }
     let thr2 = (cfg.gradient_threshold * cfg.gradient_threshold) as f32;
-    let gc2 = (cfg.confidence_gradient * cfg.confidence_gradient) as f32;
-    let inv_r0 = (1.0 / cfg.residual_threshold_px) as f32;
+    let gc2 = (cfg.decision.confidence_gradient * cfg.decision.confidence_gradient) as f32;
+    let inv_r0 = (1.0 / cfg.decision.residual_threshold_px) as f32;
     let inv_r02 = inv_r0 * inv_r0;
-    let cap = cfg.max_energy as f32;
+    let cap = cfg.decision.max_energy as f32;
     let magnitude = model.has_magnitude();
     // Gating of the sign test only (see the module documentation).
     let (cos2, rmin) = if magnitude {
         (0.0f32, 0.0f32)
     } else {
         (
-            (cfg.min_alignment_cos * cfg.min_alignment_cos) as f32,
-            (cfg.min_foe_distance_px / cam.fx) as f32,
+            (cfg.decision.min_alignment_cos * cfg.decision.min_alignment_cos) as f32,
+            (cfg.decision.min_foe_distance_px / cam.fx) as f32,
         )
     };
     let (fx, fy) = (cam.fx as f32, cam.fy as f32);
@@ -478,11 +478,9 @@ mod tests {
     fn sign_and_magnitude_tests() {
         // Principal point at (0, 2): the sample is 2 px right of the FOE.
         let cam = Intrinsics::new(10, 10, 100.0, 100.0, 0.0, 2.0).unwrap();
-        let cfg = DetectionConfig {
-            confidence_gradient: 0.0,
-            min_foe_distance_px: 1.0,
-            ..Default::default()
-        };
+        let mut cfg = DetectionConfig::default();
+        cfg.decision.confidence_gradient = 0.0;
+        cfg.decision.min_foe_distance_px = 1.0;
         let foe = FocalPoint { x: 0.0, y: 0.0 };
         let sign = RadialModel::sign_only(foe);
         let mut du = Vec::new();
@@ -509,16 +507,12 @@ mod tests {
         energies(&one_sample(10.0, 0.0, -5.0), &cam, &m, &cfg, &mut du);
         assert!((du[0] - (1.0 - 0.25)).abs() < 1e-5, "{}", du[0]);
         // The same from a constant plane k = 0.15 with ±1/3 slack.
-        let p = RadialModel::plane(
-            foe,
-            [0.15, 0.0, 0.0],
-            &cam,
-            &DetectionConfig {
-                near_fraction: 1.0 / 3.0,
-                far_fraction: 1.0 / 3.0,
-                ..cfg.clone()
-            },
-        );
+        let p = RadialModel::plane(foe, [0.15, 0.0, 0.0], &cam, &{
+            let mut c = cfg.clone();
+            c.magnitude.plane.near_fraction = 1.0 / 3.0;
+            c.magnitude.plane.far_fraction = 1.0 / 3.0;
+            c
+        });
         energies(&one_sample(10.0, 0.0, -5.0), &cam, &p, &cfg, &mut du);
         assert!((du[0] - (1.0 - 0.25)).abs() < 1e-4, "{}", du[0]);
         // Gradient perpendicular to p − FOE: the sign test abstains, the

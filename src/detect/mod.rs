@@ -249,28 +249,28 @@ impl Detector {
         );
         let inv_tau_frame =
             motion_type::fit_divergence(&global, &k, GLOBAL_MAX_CONDITION).map(|f| f.1);
-        let plane = if cfg.magnitude_test && cfg.depth_plane {
+        let plane = if cfg.magnitude.enabled && cfg.magnitude.plane.enabled {
             data::fit_inverse_depth(
                 d,
                 &k,
                 foe,
                 &self.xs,
                 cfg.gradient_threshold,
-                cfg.confidence_gradient,
-                cfg.plane_robust_scale_px,
-                cfg.plane_passes,
+                cfg.decision.confidence_gradient,
+                cfg.magnitude.plane.robust_scale_px,
+                cfg.magnitude.plane.passes,
                 &mut self.plane_scratch,
             )
         } else {
             None
         };
         let model = match (plane, inv_tau_frame) {
-            _ if !cfg.magnitude_test => RadialModel::sign_only(foe),
+            _ if !cfg.magnitude.enabled => RadialModel::sign_only(foe),
             (Some(c), _) => RadialModel::plane(foe, c, &k, cfg),
             (None, Some(t)) if t > 0.0 => RadialModel::bounded(foe, t, cfg),
             _ => RadialModel::sign_only(foe),
         };
-        let magnitude = if !cfg.magnitude_test {
+        let magnitude = if !cfg.magnitude.enabled {
             MagnitudeBound::Disabled
         } else if model.has_magnitude() {
             MagnitudeBound::Applied {
@@ -281,7 +281,7 @@ impl Detector {
             MagnitudeBound::Unavailable
         };
         let counts = data::data_energies(d, &k, &model, cfg, &self.xs, &mut self.du);
-        if counts.decided < cfg.min_region_pixels.max(6) {
+        if counts.decided < cfg.regions.min_pixels.max(6) {
             return Err(Degeneracy::NoTexture {
                 pixels_used: counts.decided,
             });
@@ -290,16 +290,20 @@ impl Detector {
             &self.du,
             d.width,
             d.height,
-            cfg.support_radius,
+            cfg.decision.support_radius,
             &mut self.tmp,
             &mut self.agg,
         );
-        let sweeps = self
-            .icm
-            .solve(&self.agg, d.width, d.height, cfg.mrf_beta, cfg.icm_sweeps);
-        self.comps.label(&mut self.icm, cfg.min_region_pixels);
+        let sweeps = self.icm.solve(
+            &self.agg,
+            d.width,
+            d.height,
+            cfg.mrf.beta,
+            cfg.mrf.icm_sweeps,
+        );
+        self.comps.label(&mut self.icm, cfg.regions.min_pixels);
         // Competing-model refinement of every region (second pass).
-        for _ in 0..cfg.refine_passes {
+        for _ in 0..cfg.refine.passes {
             if self.comps.list.is_empty() {
                 break;
             }
@@ -321,7 +325,7 @@ impl Detector {
                 };
                 let rect = refine::band(
                     self.comps.list[r].bbox,
-                    cfg.refine_margin,
+                    cfg.refine.margin,
                     d.width,
                     d.height,
                 );
@@ -338,13 +342,13 @@ impl Detector {
                 refine::box_sum(
                     &self.tmp,
                     rect[2] - rect[0],
-                    cfg.refine_support_radius,
+                    cfg.refine.support_radius,
                     &mut self.agg,
                 );
                 self.icm
-                    .refine(&self.agg, rect, cfg.mrf_beta, cfg.icm_sweeps);
+                    .refine(&self.agg, rect, cfg.mrf.beta, cfg.mrf.icm_sweeps);
             }
-            self.comps.label(&mut self.icm, cfg.min_region_pixels);
+            self.comps.label(&mut self.icm, cfg.regions.min_pixels);
         }
         region_moments(
             &self.comps,
@@ -364,8 +368,8 @@ impl Detector {
             .map(|f| f.1)
             .or(inv_tau_frame);
         let t = VerdictThresholds {
-            ratio: cfg.divergence_ratio,
-            min_difference: cfg.min_divergence_difference,
+            ratio: cfg.verdict.divergence_ratio,
+            min_difference: cfg.verdict.min_divergence_difference,
         };
         for (c, m) in self.comps.list.iter().zip(&self.moments) {
             let s = c.samples as f64;

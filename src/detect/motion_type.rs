@@ -8,7 +8,8 @@
 //! the regions', and both are solved by [`Moments::solve`]. For a static
 //! surface at depth `Z` the divergence `(a2 + a6)/2` is `W/Z` (Eq. 17); a
 //! region whose divergence exceeds the background's by more than
-//! `max(divergence_ratio · |div_bg|, min_divergence_difference)` comes
+//! `max(divergence_ratio · |div_bg|, min_divergence_difference)` (the
+//! `[detection.verdict]` knobs) comes
 //! towards the camera faster than the scene ("approaching"), one below it by
 //! as much recedes ("receding"); otherwise its independent motion is a
 //! translation across the view ("lateral"). The residual translation is the

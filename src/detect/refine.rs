@@ -6,7 +6,7 @@
 //! static one fails.
 //!
 //! In a band around the region (its bounding box dilated by
-//! `refine_margin` samples) every textured sample gets
+//! `refine.margin` samples) every textured sample gets
 //! `ΔU = w · (min((r_m/r₀)², c) − min((r_s/r₀)², c))`, with `r_s` the
 //! normal-flow residual against the static interval ([`crate::detect::data`])
 //! and `r_m = |−It − ∇I·v_a(p)| / |∇I|` against the region's affine flow
@@ -15,7 +15,7 @@
 //! takes its label from its neighbours through the Potts prior; a static
 //! sample next to the region, which the first pass's evidence window
 //! dilated into it, now has evidence for "static". The energies are summed
-//! over a `(2 r + 1)²` window (`refine_support_radius`) and ICM restarts
+//! over a `(2 r + 1)²` window (`refine.support_radius`) and ICM restarts
 //! from the current labels inside the band ([`crate::detect::mrf::Icm::refine`]).
 
 use crate::camera::Intrinsics;
@@ -61,10 +61,10 @@ pub fn competing_energies(
         return;
     }
     let thr2 = (cfg.gradient_threshold * cfg.gradient_threshold) as f32;
-    let gc2 = (cfg.confidence_gradient * cfg.confidence_gradient) as f32;
-    let inv_r0 = (1.0 / cfg.residual_threshold_px) as f32;
+    let gc2 = (cfg.decision.confidence_gradient * cfg.decision.confidence_gradient) as f32;
+    let inv_r0 = (1.0 / cfg.decision.residual_threshold_px) as f32;
     let inv_r02 = inv_r0 * inv_r0;
-    let cap = cfg.max_energy as f32;
+    let cap = cfg.decision.max_energy as f32;
     let (fx, fy) = (cam.fx as f32, cam.fy as f32);
     let (k_lo, k_hi) = (model.k_lo as f32, model.k_hi.min(1e30) as f32);
     let plane = model.plane.map(|c| c.map(|v| v as f32));
@@ -158,10 +158,8 @@ mod tests {
         };
         let mut xs = Vec::new();
         crate::motion::affine::column_positions(&d, &cam, &mut xs);
-        let cfg = DetectionConfig {
-            confidence_gradient: 0.0,
-            ..Default::default()
-        };
+        let mut cfg = DetectionConfig::default();
+        cfg.decision.confidence_gradient = 0.0;
         let m = RadialModel::plane(FocalPoint { x: 0.0, y: 0.0 }, [0.01, 0.0, 0.0], &cam, &cfg);
         let mut out = Vec::new();
         competing_energies(

@@ -80,3 +80,110 @@ fn robot_recording_has_the_3d_view_and_images() {
     let fa = ins.final_angle_deg().unwrap();
     assert!((fa - s.final_angle_deg).abs() < 1e-9);
 }
+
+/// A robot scenario (the built-in `detect-static`) with `detection` as its
+/// `[detection]` section(s), written to `dir/name`.
+fn with_detection(dir: &std::path::Path, name: &str, detection: &str) -> std::path::PathBuf {
+    let text = dynservo::scenario::builtin::get("detect-static").unwrap();
+    let i = text
+        .find("[detection]")
+        .expect("detect-static has [detection]");
+    let p = dir.join(name);
+    std::fs::write(&p, format!("{}{detection}", &text[..i])).unwrap();
+    p
+}
+
+/// `file:line:column` of the first occurrence of `needle` in the file's
+/// detection sections.
+fn position(p: &std::path::Path, needle: &str) -> String {
+    let text = std::fs::read_to_string(p).unwrap();
+    let start = text.find("[detection").unwrap();
+    let off = start + text[start..].find(needle).unwrap();
+    let line = text[..off].matches('\n').count() + 1;
+    let col = off - text[..off].rfind('\n').map_or(0, |n| n + 1) + 1;
+    format!("{}:{line}:{col}", p.file_name().unwrap().to_str().unwrap())
+}
+
+/// Errors in the grouped `[detection.*]` tables are located at the value or
+/// key and named by the dotted path; an old flat name says where it moved.
+#[test]
+fn nested_detection_errors_are_located_and_old_names_redirected() {
+    use crate::common::dynservo;
+    let d = tmpdir("detection-errors");
+    let cases: [(&str, &str, &str, &[&str]); 6] = [
+        (
+            "beta.toml",
+            "[detection]\nenabled = true\n\n[detection.mrf]\nbeta = -1.0\n",
+            "-1.0",
+            &["detection.mrf.beta", "≥ 0"],
+        ),
+        (
+            "plane.toml",
+            "[detection]\n[detection.magnitude]\nmin_depth = 0.4\n[detection.magnitude.plane]\npasses = 11\n",
+            "11",
+            &["detection.magnitude.plane.passes", "≤ 10"],
+        ),
+        (
+            "inline.toml",
+            "[detection]\nverdict = { divergence_ratio = -2.0 }\n",
+            "-2.0",
+            &["detection.verdict.divergence_ratio"],
+        ),
+        (
+            "unknown.toml",
+            "[detection.refine]\npasses = 1\nbogus = 3\n",
+            "bogus",
+            &["bogus", "unknown field"],
+        ),
+        (
+            "flat.toml",
+            "[detection]\nenabled = true\nmrf_beta = 0.7\n",
+            "mrf_beta",
+            &["`detection.mrf_beta` moved to `detection.mrf.beta`"],
+        ),
+        (
+            "flat2.toml",
+            "[detection]\ndepth_plane = false\n",
+            "depth_plane",
+            &["`detection.depth_plane` moved to `detection.magnitude.plane.enabled`"],
+        ),
+    ];
+    for (name, section, at, expect) in cases {
+        let p = with_detection(&d, name, section);
+        let out = dynservo(&["run", p.to_str().unwrap()], &d);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.lines().count(), 1, "{name}: {err}");
+        let pos = position(&p, at);
+        assert!(err.contains(&pos), "{name}: expected {pos} in {err}");
+        for e in expect {
+            assert!(err.contains(e), "{name}: expected {e:?} in {err}");
+        }
+    }
+    // The grouped form of every knob is accepted (`validate`, and `show`
+    // prints the tables back).
+    let p = with_detection(
+        &d,
+        "good.toml",
+        "[detection]\nenabled = true\ncell = 4\n[detection.decision]\nsupport_radius = 2\n[detection.magnitude]\nmargin = 0.3\n[detection.magnitude.plane]\nenabled = true\n[detection.mrf]\nbeta = 0.5\n[detection.regions]\nmin_pixels = 40\n[detection.refine]\npasses = 1\n[detection.verdict]\nmin_divergence_difference = 0.05\n",
+    );
+    let out = dynservo(&["validate", p.to_str().unwrap()], &d);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = dynservo(&["show", p.to_str().unwrap()], &d);
+    let shown = String::from_utf8_lossy(&out.stdout);
+    for t in [
+        "[detection.decision]",
+        "[detection.magnitude]",
+        "[detection.magnitude.plane]",
+        "[detection.mrf]",
+        "[detection.regions]",
+        "[detection.refine]",
+        "[detection.verdict]",
+    ] {
+        assert!(shown.contains(t), "{t} not in\n{shown}");
+    }
+}
