@@ -1,7 +1,7 @@
 //! The command line: success paths and every bad-input case (exit status 2,
 //! one clear message naming file, line and column, no backtrace).
 
-use crate::common::{dynservo, tmpdir};
+use crate::common::{dynservo, run_builtin, tmpdir};
 use std::path::Path;
 
 const GOOD: &str = r#"[scenario]
@@ -296,4 +296,202 @@ fn bench_table_has_every_group() {
         assert!(s.contains(g), "no {g} row in\n{s}");
     }
     assert!(s.contains("320×240") && s.contains("640×480"), "{s}");
+}
+
+/// Runs `dynservo estimate` in `dir` and returns (status, stdout, stderr).
+fn estimate(dir: &Path, args: &[&str]) -> (Option<i32>, String, String) {
+    let mut all = vec!["estimate"];
+    all.extend_from_slice(args);
+    let out = dynservo(&all, dir);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Every bad input of `estimate` exits 2 with one line naming the file or
+/// flag; a numerical outcome on valid frames is a status with exit 0.
+#[test]
+fn estimate_bad_input_exits_2_naming_the_file() {
+    use dynservo::image::GrayImage;
+    use dynservo::motion::io::write_png_gray;
+    let d = tmpdir("estimate-bad");
+    let textured = |w: usize, h: usize| {
+        let mut img = GrayImage::new(w, h);
+        for (k, v) in img.data.iter_mut().enumerate() {
+            *v = ((k * 37) % 251) as f32;
+        }
+        img
+    };
+    write_png_gray(&d.join("one.png"), &GrayImage::new(1, 1)).unwrap();
+    write_png_gray(&d.join("a.png"), &textured(32, 24)).unwrap();
+    write_png_gray(&d.join("b.png"), &textured(32, 24)).unwrap();
+    write_png_gray(&d.join("c.png"), &textured(24, 32)).unwrap();
+    write_png_gray(&d.join("flat0.png"), &GrayImage::new(32, 24)).unwrap();
+    write_png_gray(&d.join("flat1.png"), &GrayImage::new(32, 24)).unwrap();
+    std::fs::write(d.join("text.png"), b"not an image").unwrap();
+    std::fs::write(d.join("cut.pgm"), b"P5\n32 24\n255\n\x01\x02").unwrap();
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["one.png", "one.png"],
+            &["one.png", "1×1", "too small", "5×5"],
+        ),
+        (&["a.png", "one.png"], &["one.png", "too small"]),
+        (&["a.png", "c.png"], &["c.png", "a.png", "24×32", "32×24"]),
+        (&["a.png", "missing.png"], &["missing.png", "cannot read"]),
+        (
+            &["text.png", "a.png"],
+            &["text.png", "unsupported image format"],
+        ),
+        (&["a.png", "cut.pgm"], &["cut.pgm", "truncated"]),
+        (&["a.png", "b.png", "--fov", "0"], &["--fov"]),
+        (&["a.png", "b.png", "--fov", "nan"], &["--fov"]),
+        (
+            &[
+                "a.png", "b.png", "--fx", "0", "--fy", "10", "--cx", "1", "--cy", "1",
+            ],
+            &["--fx"],
+        ),
+        (
+            &[
+                "a.png", "b.png", "--fx", "10", "--fy", "10", "--cx", "inf", "--cy", "1",
+            ],
+            &["--fx/--fy/--cx/--cy"],
+        ),
+    ];
+    for (args, expect) in cases {
+        let (code, stdout, err) = estimate(&d, args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(stdout.is_empty(), "{args:?}: {stdout}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: one line expected: {err}");
+        for e in *expect {
+            assert!(err.contains(e), "{args:?}: expected {e:?} in {err:?}");
+        }
+    }
+    // An unknown method is refused by the argument parser, which lists the choices.
+    let (code, _, err) = estimate(&d, &["a.png", "b.png", "--method", "magic"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("magic")
+            && err.contains("foe")
+            && err.contains("affine")
+            && err.contains("robust"),
+        "{err}"
+    );
+    // Valid frames without texture: a numerical outcome, exit 0.
+    for m in ["foe", "affine", "robust"] {
+        let (code, stdout, err) =
+            estimate(&d, &["flat0.png", "flat1.png", "--json", "--method", m]);
+        assert_eq!(code, Some(0), "{m}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert_eq!(v["status"], "no_texture", "{m}: {v}");
+        assert_eq!(v["method"], m, "{v}");
+    }
+    // The help text says which is which.
+    let out = dynservo(&["estimate", "--help"], &d);
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(
+        help.contains("Exit status 2")
+            && help.contains("no_texture")
+            && help.contains("status is 0"),
+        "{help}"
+    );
+    assert!(
+        help.contains("[possible values: foe, affine, robust]") || help.contains("Possible values"),
+        "{help}"
+    );
+}
+
+/// `inspect` on an empty file, a file that is not a recording, a missing
+/// file and a truncated recording: exit 2 with a message saying which.
+#[test]
+fn inspect_bad_files_exit_2_saying_which() {
+    let d = tmpdir("inspect-bad");
+    std::fs::write(d.join("empty.rrd"), b"").unwrap();
+    std::fs::write(d.join("notes.rrd"), b"these are not rerun bytes").unwrap();
+    let cases: &[(&str, &[&str])] = &[
+        ("empty.rrd", &["empty.rrd", "empty file"]),
+        ("notes.rrd", &["notes.rrd", "not a Rerun recording"]),
+        ("missing.rrd", &["missing.rrd", "cannot read recording"]),
+    ];
+    for (file, expect) in cases {
+        let out = dynservo(&["inspect", file], &d);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{file}: {err}");
+        assert!(out.stdout.is_empty(), "{file}");
+        assert_eq!(err.lines().count(), 1, "{file}: {err}");
+        for e in *expect {
+            assert!(err.contains(e), "{file}: expected {e:?} in {err:?}");
+        }
+    }
+    // A real recording, then its first 60%.
+    run_builtin("paper-fig7-foe", &d);
+    let bytes = std::fs::read(d.join("paper-fig7-foe.rrd")).unwrap();
+    let full = dynservo(&["inspect", "paper-fig7-foe.rrd"], &d);
+    assert!(full.status.success());
+    std::fs::write(d.join("cut.rrd"), &bytes[..bytes.len() * 6 / 10]).unwrap();
+    let out = dynservo(&["inspect", "cut.rrd"], &d);
+    let err = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("cut.rrd") && err.contains("truncated recording"),
+        "{err}"
+    );
+    let partial = dynservo::record::inspect::read(&d.join("cut.rrd"))
+        .unwrap_err()
+        .partial()
+        .cloned()
+        .unwrap();
+    assert!(partial.messages > 0 && !partial.entities.is_empty());
+    for counted in [
+        format!("read {} messages", partial.messages),
+        format!("{} entities", partial.entities.len()),
+        format!("{} iterations", partial.iterations),
+    ] {
+        assert!(err.contains(&counted), "expected {counted:?} in {err}");
+    }
+    // What could be read is printed, as for a whole recording.
+    assert!(
+        stdout.contains(&format!("iterations: {}", partial.iterations))
+            && stdout.contains(&format!("entities ({})", partial.entities.len())),
+        "{stdout}"
+    );
+}
+
+/// `render` with a URDF whose visual mesh is missing: it still renders, and
+/// warns naming the link and the mesh.
+#[test]
+fn render_warns_about_a_missing_visual_mesh() {
+    let d = tmpdir("render-mesh");
+    let urdf = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/afma6.urdf"))
+        .unwrap()
+        .replace(
+            "</robot>",
+            "  <link name=\"lamp\"><visual><geometry><mesh filename=\"meshes/lamp.stl\"/></geometry></visual></link>\n  <joint name=\"lamp_mount\" type=\"fixed\"><parent link=\"camera_housing\"/><child link=\"lamp\"/></joint>\n</robot>",
+        );
+    std::fs::write(d.join("arm.urdf"), urdf).unwrap();
+    let scenario = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/scene-floor.toml"
+    ))
+    .unwrap();
+    let scenario = if scenario.contains("[robot]\n") {
+        scenario.replace("[robot]\n", "[robot]\nurdf = \"arm.urdf\"\n")
+    } else {
+        format!("{scenario}\n[robot]\nurdf = \"arm.urdf\"\n")
+    };
+    std::fs::write(d.join("s.toml"), scenario).unwrap();
+    let out = dynservo(&["render", "s.toml", "--out", "f.png"], &d);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: link `lamp`: visual mesh `meshes/lamp.stl` not found")
+            && err.contains("the link has no visual"),
+        "{err}"
+    );
+    assert!(d.join("f.png").exists());
 }
