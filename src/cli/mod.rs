@@ -51,7 +51,9 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             let loaded = scenario::load(&scenario)?;
             // Exactly the checks `run` makes before it writes anything.
             let (v, world) = crate::run::prepare(loaded)?;
-            drop(world);
+            for w in world.warnings() {
+                eprintln!("warning: {w}");
+            }
             println!("{}: ok ({})", v.loaded().source, v.scenario().scenario.name);
             Ok(())
         }
@@ -70,8 +72,14 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             crate::bench::print_table(quick).map_err(|e| RunError::Failed(format!("bench: {e}")))
         }
         Command::Inspect { recording } => {
-            let ins = crate::record::inspect::read(Path::new(&recording))
-                .map_err(|e| RunError::Input(InputError::plain(recording.clone(), e.0)))?;
+            // A truncated or corrupt recording still shows what could be read
+            // (stdout), then fails with the reason (stderr, status 2).
+            let ins = crate::record::inspect::read(Path::new(&recording)).map_err(|e| {
+                if let Some(partial) = e.partial() {
+                    print!("{partial}");
+                }
+                RunError::Input(InputError::plain(recording.clone(), e.message()))
+            })?;
             print!("{ins}");
             Ok(())
         }

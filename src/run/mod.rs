@@ -124,6 +124,17 @@ pub enum BuiltWorld {
     Robot(Box<RobotExperiment>),
 }
 
+impl BuiltWorld {
+    /// Non-fatal problems found while building it (e.g. URDF meshes that
+    /// could not be found).
+    pub fn warnings(&self) -> &[String] {
+        match self {
+            BuiltWorld::Kinematic(_) => &[],
+            BuiltWorld::Robot(exp) => exp.arm().warnings(),
+        }
+    }
+}
+
 /// Builds the world of a validated scenario.
 pub fn build_world(v: &ValidatedScenario) -> Result<BuiltWorld, InputError> {
     let loaded = v.loaded();
@@ -227,6 +238,9 @@ pub fn run_scenario(
     mut warn: impl FnMut(&str),
 ) -> Result<Summary, RunError> {
     let (v, mut world) = prepare(loaded.clone())?;
+    for w in world.warnings() {
+        warn(w);
+    }
     let sc = v.scenario();
     if let Some(p) = &opts.csv {
         check_output(p, "CSV", false)?;
