@@ -16,7 +16,7 @@
 //! | [`LawKind::Vel22`] | `vel22.rs` | Eq. 22 | a1…a6 + rotation during observation | angular velocity |
 //!
 //! Adding a law: one file with a unit struct implementing [`ControlLaw`],
-//! plus one line in the [`laws!`] registration below (docs/ARCHITECTURE.md).
+//! plus one line in the `laws!` registration below (docs/ARCHITECTURE.md).
 
 pub mod accel;
 pub mod foe;

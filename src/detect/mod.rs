@@ -1,5 +1,5 @@
 //! Qualitative detection of moving objects by a camera aligned with its own
-//! translation (§6.3, after Bouthemy & François, ref. [9]).
+//! translation (§6.3, after Bouthemy & François, ref. \[9\]).
 //!
 //! Once the optical axis is aligned (Eq. 8: FOE at the image centre), a
 //! static scene's image motion is radial from the FOE, `(p − FOE) WΔt/Z`;
@@ -10,15 +10,15 @@
 //!    the static scene's magnitude bound is per pixel, from the inverse-depth
 //!    plane `WΔt/Z = c0 + c1 x + c2 y` fitted robustly on the pair (exact for
 //!    the floor under translation towards the FOE), or global from `1/τc`
-//!    when that fit fails ([`data::RadialModel`], [`data::fit_inverse_depth`]);
+//!    when that fit fails (`data::RadialModel`, `data::fit_inverse_depth`);
 //! 3. per-sample data energies from the sign and magnitude of the normal
-//!    flow against that model, summed over a small window ([`data`]);
-//! 4. a two-label Potts MRF solved by ICM ([`mrf`]);
-//! 5. 8-connected regions with a minimum size ([`regions`]), each refined by
+//!    flow against that model, summed over a small window (`data`);
+//! 4. a two-label Potts MRF solved by ICM (`mrf`);
+//! 5. 8-connected regions with a minimum size (`regions`), each refined by
 //!    competing motion models (its own affine flow against the static one,
-//!    [`refine`]);
+//!    `refine`);
 //! 6. per region an affine fit and the verdict "lateral" / "approaching" /
-//!    "receding" ([`motion_type`]).
+//!    "receding" (`motion_type`).
 //!
 //! Bad input is a typed [`Degeneracy`] (never a panic, never NaN): frames of
 //! different or wrong size, non-finite pixels, a non-finite FOE or frame
@@ -33,14 +33,14 @@
 //! [`Detector`] holds every buffer; after the first pair no allocation
 //! happens (region lists grow only when more regions appear).
 
-pub mod config;
-pub mod data;
-pub mod metrics;
-pub mod motion_type;
-pub mod mrf;
-pub mod refine;
-pub mod regions;
-pub mod sweep;
+pub(crate) mod config;
+pub(crate) mod data;
+pub(crate) mod metrics;
+pub(crate) mod motion_type;
+pub(crate) mod mrf;
+pub(crate) mod refine;
+pub(crate) mod regions;
+pub(crate) mod sweep;
 
 #[cfg(test)]
 mod tests;
@@ -48,7 +48,7 @@ mod tests;
 pub use config::DetectionConfig;
 pub use metrics::{metrics, region_labels, DetectionMetrics, DetectionReport};
 pub use motion_type::{MotionType, Region};
-pub use sweep::{misalignment_sweep, SweepRow};
+pub use sweep::{misalignment_sweep, sweep_table, SweepRow};
 
 use crate::camera::{FocalPoint, Intrinsics, PixelPoint};
 use crate::error::FieldError;

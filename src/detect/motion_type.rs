@@ -18,6 +18,7 @@
 
 use crate::camera::{FocalPoint, Intrinsics, PixelPoint};
 use crate::motion::affine::{Moments, SolveLimits};
+#[cfg(test)]
 use crate::motion::Derivatives;
 use crate::observation::AffineParams;
 
@@ -77,6 +78,7 @@ pub struct Region {
 
 /// Adds sample `k` (focal position `x, y`) to `m` as [`crate::motion::affine::accumulate`] does.
 #[inline]
+#[cfg(test)]
 pub fn add_sample(m: &mut Moments, d: &Derivatives, k: usize, x: f64, y: f64) {
     let (gx, gy, gt) = (d.ix[k] as f64, d.iy[k] as f64, d.it[k] as f64);
     let mono = [1.0, x, y, x * x, x * y, y * y];

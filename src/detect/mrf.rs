@@ -122,7 +122,7 @@ impl Icm {
     }
 
     /// Label of sample `(i, j)` after [`Icm::solve`] (1 = moving).
-    #[inline]
+    #[cfg(test)]
     pub fn label(&self, i: usize, j: usize) -> u8 {
         self.padded[(j + 1) * (self.w + 2) + i + 1]
     }

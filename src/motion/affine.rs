@@ -68,7 +68,7 @@ pub struct AffineFit {
     /// Condition number of the equilibrated normal matrix.
     pub condition: f64,
     /// `[q1, q2]` of the quadratic planar model (focal units⁻¹ per frame;
-    /// see [`crate::motion::quadratic`]); `None` for the affine model.
+    /// see `crate::motion::quadratic`); `None` for the affine model.
     pub quadratic: Option<[f64; 2]>,
 }
 
@@ -77,7 +77,7 @@ pub struct AffineFit {
 pub struct SolveLimits {
     /// Fewer samples than this is [`Degeneracy::NoTexture`] (at least 6).
     pub min_pixels: usize,
-    /// A larger condition number (see [`solve_equilibrated`]) is
+    /// A larger condition number (see `solve_equilibrated`) is
     /// [`Degeneracy::IllConditioned`].
     pub max_condition: f64,
 }

@@ -3,21 +3,21 @@
 //! The pipeline for one pair of gray frames, each stage a public function so
 //! that it can be timed on its own:
 //!
-//! 1. [`smooth::smooth_into`] — the report's separable 5-tap Gaussian (§6.2);
-//! 2. [`derivatives::compute_derivatives`] — `Ix, Iy, It` averaged over an
+//! 1. `smooth::smooth_into` — the report's separable 5-tap Gaussian (§6.2);
+//! 2. `derivatives::compute_derivatives` — `Ix, Iy, It` averaged over an
 //!    `n × n × 2` cell spanning both frames (Horn; the report's 4 × 4 × 2);
-//! 3. [`normal_flow`] — `V_n = −It ∇I/|∇I|²` and arrows for drawing;
-//! 4. [`foe::foe_sign_count`] — the sign-count FOE of §4.1 (signs derived for
+//! 3. `normal_flow` — `V_n = −It ∇I/|∇I|²` and arrows for drawing;
+//! 4. `foe::foe_sign_count` — the sign-count FOE of §4.1 (signs derived for
 //!    our frame, x right, y down);
-//! 5. [`affine::affine_ls`] — plain least squares of §5.3 on the model of
+//! 5. `affine::affine_ls` — plain least squares of §5.3 on the model of
 //!    Eq. 11 centred on the principal point;
-//! 6. [`robust::RobustEstimator`] — coarse-to-fine, warped, IRLS with Tukey's
-//!    biweight (Odobez–Bouthemy, ref. [30]).
+//! 6. `robust::RobustEstimator` — coarse-to-fine, warped, IRLS with Tukey's
+//!    biweight (Odobez–Bouthemy, ref. \[30\]).
 //!
 //! Both affine estimators fit either the 6-parameter model of Eq. 11 (the
 //! report's, default) or, with [`EstimatorConfig::model`] =
 //! [`MotionModel::Quadratic`], the 8-parameter planar model of
-//! [`quadratic`], whose `a1 … a6` are not biased by the quadratic terms of
+//! `quadratic`, whose `a1 … a6` are not biased by the quadratic terms of
 //! the flow of an inclined plane (Eqs. 10, 12).
 //!
 //! [`Estimator`] chains them behind one interface and hands the control laws
@@ -25,7 +25,7 @@
 //! so no allocation happens per pair once the first pair has been processed.
 //! Rates are displacements per frame divided by the frame interval, i.e.
 //! focal units per unit time. [`synth`] makes test pairs with known motion,
-//! [`io`] reads PNG/PGM frames and [`report`] serves `dynservo estimate`.
+//! [`io`] reads PNG/PGM frames and `report` serves `dynservo estimate`.
 //!
 //! The hot loops (smoothing, derivatives, moment accumulation, warps, sign
 //! count) run an AVX2-compiled or intrinsics form when the CPU has AVX2 and
@@ -34,30 +34,33 @@
 //! fixed and no fused multiply-add is requested (checked by the SIMD parity
 //! tests, `src/simd_tests.rs`).
 
-pub mod affine;
-pub mod derivatives;
-pub mod foe;
+pub(crate) mod affine;
+pub(crate) mod derivatives;
+pub(crate) mod foe;
 pub mod io;
-pub mod normal_flow;
-pub mod pyramid;
-pub mod quadratic;
-pub mod report;
-pub mod robust;
-pub mod smooth;
+pub(crate) mod normal_flow;
+pub(crate) mod pyramid;
+pub(crate) mod quadratic;
+pub(crate) mod report;
+pub(crate) mod robust;
+pub(crate) mod smooth;
 pub mod synth;
-pub mod warp;
+pub(crate) mod warp;
 
 #[cfg(test)]
 mod rendered_tests;
 #[cfg(test)]
 mod tests;
 
-pub use affine::{AffineFit, SolveLimits};
-pub use derivatives::Derivatives;
-pub use foe::FoeConfig;
-pub use quadratic::MotionModel;
+pub use affine::{affine_ls, AffineFit, PlainLeastSquares, SolveLimits};
+pub use derivatives::{compute_derivatives, DerivativeScratch, Derivatives};
+pub use foe::{foe_sign_count, FoeConfig, SignCountFoe, SignCounts, SignHistograms};
+pub use normal_flow::{normal_flow_arrows, normal_flow_px};
+pub use quadratic::{planar_parameters, quadratic_flow_at, quadratic_ls, MotionModel};
 pub use report::{estimate_files, EstimateReport};
-pub use robust::RobustConfig;
+pub use robust::{RobustConfig, RobustEstimator, RobustMultiresolution};
+pub use smooth::{smooth_into, Smoother};
+pub use warp::{warp_affine_into, warp_quadratic_into};
 
 use crate::camera::Intrinsics;
 use crate::error::FieldError;
@@ -66,13 +69,11 @@ use crate::observation::{
     AffineObservation, AffineParams, Degeneracy, FoeObservation, Observation, ObservationKind,
     PanTilt,
 };
-use derivatives::DerivativeScratch;
-use smooth::Smoother;
 
 /// One estimation method: turns the shared stages of a frame pair
 /// (smoothed frames, derivatives, sign-count FOE) into the dynamic image
 /// parameter a law observes. Implemented once per method, in that method's
-/// file, and registered with one line in [`methods!`].
+/// file, and registered with one line in `methods!`.
 pub trait PairMethod {
     /// The name used in scenario files and on the command line.
     const NAME: &'static str;
@@ -165,7 +166,7 @@ pub struct EstimatorConfig {
     /// Motion model of the `affine` and `robust` methods: `"affine"` (the
     /// 6 parameters of Eq. 11, the report's choice; default) or
     /// `"quadratic"` (the 8-parameter planar model: `a1 … a6` plus the
-    /// `q1, q2` of [`quadratic`], exact for the flow of a plane; use it when
+    /// `q1, q2` of `quadratic`, exact for the flow of a plane; use it when
     /// the camera sees an inclined floor, where the affine `a1, a4` are
     /// biased by `q1 <x²>`, `q2 <y²>`). Ignored by `foe`.
     pub model: MotionModel,
@@ -178,7 +179,7 @@ pub struct EstimatorConfig {
     /// Fewer usable samples than this is `no_texture` (default 6, minimum 6).
     pub min_pixels: usize,
     /// A larger condition number of the normal equations is
-    /// `ill_conditioned` (default 1e4; see [`affine::solve_equilibrated`]).
+    /// `ill_conditioned` (default 1e4; see `affine::solve_equilibrated`).
     pub max_condition: f64,
     /// Sign-count FOE options.
     pub foe: FoeConfig,
@@ -468,7 +469,7 @@ impl Estimator {
     }
 
     /// Normal-flow arrows of the last pair (see
-    /// [`normal_flow::normal_flow_arrows`]): every `step`-th sample, origin
+    /// `normal_flow::normal_flow_arrows`): every `step`-th sample, origin
     /// and vector in pixels (per frame).
     pub fn normal_flow_arrows(&self, step: usize, out: &mut Vec<([f32; 2], [f32; 2])>) {
         normal_flow::normal_flow_arrows(&self.deriv, self.cfg.gradient_threshold, step, out);

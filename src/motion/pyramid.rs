@@ -76,13 +76,9 @@ impl Pyramid {
     }
 
     /// Number of levels built.
+    #[cfg(test)]
     pub fn len(&self) -> usize {
         self.used
-    }
-
-    /// Whether no level was built.
-    pub fn is_empty(&self) -> bool {
-        self.used == 0
     }
 
     /// Level `l` (0 = full resolution).

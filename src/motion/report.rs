@@ -125,7 +125,7 @@ pub fn read_pair(
 /// default configuration and `method`, one frame per time unit. Without
 /// intrinsics the principal point is the image centre and the horizontal
 /// field of view 35°. Bad input (unreadable or undecodable files, frames
-/// smaller than [`min_frame_side`], mismatched sizes, intrinsics that are
+/// smaller than `min_frame_side`, mismatched sizes, intrinsics that are
 /// invalid or of another size) is an [`InputError`] naming the file; a
 /// numerical outcome on valid frames (no texture, ill-conditioned, FOE at
 /// infinity, …) is reported in `status`.

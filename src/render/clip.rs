@@ -77,6 +77,7 @@ pub fn outcode(planes: &[Plane], p: &[f32; 3]) -> u32 {
 }
 
 /// Maximum number of vertices of a triangle clipped by five planes.
+#[cfg(test)]
 pub const MAX_POLY: usize = 8;
 
 /// Clips the polygon `poly[..n]` against the planes selected by `mask`

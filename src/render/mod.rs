@@ -5,18 +5,18 @@
 //!    pose), Lambertian shading of the box's vertices with the fixed light;
 //! 2. per primitive — a triangle, or a whole convex planar surface (box
 //!    face, cylinder cap, the floor's cover) as one convex polygon
-//!    ([`surface::convex_polygon`]), so that its internal edges are never
+//!    (`surface::convex_polygon`), so that its internal edges are never
 //!    tested: trivial frustum reject, clipping in camera space against the
-//!    near plane and a guard band ([`clip`]), projection with the pinhole
+//!    near plane and a guard band (`clip`), projection with the pinhole
 //!    model `u = fx X/Z + cx`, `v = fy Y/Z + cy` (Eq. 2 in pixels), back-face
 //!    culling, setup;
-//! 3. binning into 64×64 tiles and tiled rasterization ([`raster`]);
+//! 3. binning into 64×64 tiles and tiled rasterization (`raster`);
 //! 4. optional seeded sensor noise.
 //!
 //! Anti-aliasing (the estimators differentiate the image, so aliasing is
 //! error): textures are procedural noise baked into mipmapped tiles at
 //! renderer creation and sampled trilinearly with the exact perspective
-//! footprint ([`texture`]); silhouettes are anti-aliased by 4× rotated-grid
+//! footprint (`texture`); silhouettes are anti-aliased by 4× rotated-grid
 //! multisampling (shading once per pixel and triangle, coverage and depth per
 //! sample). The report's acquisition path ([`Acquisition::Report`]: render at
 //! 4× and keep one pixel in 4×4 without filtering) is rendered exactly as
@@ -25,12 +25,12 @@
 //! a principal point chosen so that the kept pixels sit on the output pixel
 //! centres.
 
-pub mod clip;
-pub mod flow;
-pub mod frame;
-pub mod raster;
-pub mod surface;
-pub mod texture;
+pub(crate) mod clip;
+pub(crate) mod flow;
+pub(crate) mod frame;
+pub(crate) mod raster;
+pub(crate) mod surface;
+pub(crate) mod texture;
 
 pub use flow::{exact_flow, point_flow, FlowField};
 pub use frame::Frame;

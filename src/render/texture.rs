@@ -75,6 +75,7 @@ fn smooth(t: f32) -> f32 {
 impl MipTexture {
     /// Bakes `octaves` of value noise into a `size × size` tile (`size` a
     /// power of two, at least `8 · 2^(octaves-1)`), with its mip chain.
+    #[cfg(test)]
     pub fn bake(size: u32, octaves: u32, seed: u64) -> MipTexture {
         Self::bake_with_gain(size, octaves, 1.5, seed)
     }
@@ -295,11 +296,13 @@ impl MipTexture {
     }
 
     /// Trilinear sample with level of detail `lod`.
+    #[cfg(test)]
     pub fn sample_lod(&self, u: f32, v: f32, lod: f32) -> f32 {
         self.sample(&self.levels(lod), u, v)
     }
 
     /// The level-0 texel at integer coordinates (wrapping).
+    #[cfg(test)]
     pub fn texel(&self, i: i64, j: i64) -> f32 {
         let m = self.size as i64 - 1;
         unpack(self.data[((j & m) * self.size as i64 + (i & m)) as usize]).0

@@ -2,32 +2,32 @@
 //! (the AFMA6 of `assets/afma6.urdf`, or any six-DOF URDF) simulated in rapier3d
 //! as a multibody with a fixed root, carrying the camera on its wrist.
 //!
-//! - [`config`]: the scenario section `[robot]` ([`RobotConfig`]).
-//! - [`error`]: typed loading errors ([`RobotError`]).
-//! - [`model`]: URDF parsing, validation and the actuated chain ([`RobotModel`]).
-//! - [`chain`]: f64 forward kinematics and Jacobian straight from the URDF
+//! - `config`: the scenario section `[robot]` ([`RobotConfig`]).
+//! - `error`: typed loading errors ([`RobotError`]).
+//! - `model`: URDF parsing, validation and the actuated chain ([`RobotModel`]).
+//! - `chain`: f64 forward kinematics and Jacobian straight from the URDF
 //!   joint chain, independent of rapier.
-//! - [`visuals`]: the links' visual geometry for recording, mesh paths resolved
+//! - `visuals`: the links' visual geometry for recording, mesh paths resolved
 //!   without ROS.
-//! - [`dls`]: damped least-squares inverse of the camera Jacobian and the
+//! - `dls`: damped least-squares inverse of the camera Jacobian and the
 //!   joint-limit scaling.
-//! - [`world`]: [`RobotWorld`], the rapier world (arm, floor, gravity) driven by
+//! - `world`: [`RobotWorld`], the rapier world (arm, floor, gravity) driven by
 //!   camera twists.
-//! - [`props`]: floor clutter and the box pulled by a cord (§6.3).
+//! - `props`: floor clutter and the box pulled by a cord (§6.3).
 //!
 //! Twist convention everywhere: [`CameraTwist`] holds the linear velocity of
 //! the camera origin in the **world** frame (the report's translation `T`,
 //! fixed in the world) and the angular velocity in the **camera** frame (the
 //! law's rotation, Eqs. 8, 20, 22, about the camera x and y axes).
 
-pub mod chain;
-pub mod config;
-pub mod dls;
-pub mod error;
-pub mod model;
-pub mod props;
-pub mod visuals;
-pub mod world;
+pub(crate) mod chain;
+pub(crate) mod config;
+pub(crate) mod dls;
+pub(crate) mod error;
+pub(crate) mod model;
+pub(crate) mod props;
+pub(crate) mod visuals;
+pub(crate) mod world;
 
 pub use chain::{Chain, ChainJoint, JointKind};
 pub use config::{Drive, RobotConfig};

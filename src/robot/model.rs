@@ -34,7 +34,7 @@ pub struct RobotModel {
     /// Visuals of every link, in the order of `robot.links`.
     pub visuals: Vec<LinkVisuals>,
     /// Problems found while loading that do not stop the run (a visual mesh
-    /// that cannot be found, see [`link_visuals`]), one sentence each.
+    /// that cannot be found, see `link_visuals`), one sentence each.
     pub warnings: Vec<String>,
 }
 

@@ -45,7 +45,7 @@ pub enum VisualShape {
         /// Per-axis scale.
         scale: [f64; 3],
         /// Whether the resolved file exists (always true in the output of
-        /// [`link_visuals`], which replaces a missing mesh, with a warning).
+        /// `link_visuals`, which replaces a missing mesh, with a warning).
         exists: bool,
     },
 }

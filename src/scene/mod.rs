@@ -9,8 +9,8 @@
 //!
 //! World frame: z up, gravity −z, floor = the plane z = 0, metres.
 
-pub mod config;
-pub mod mesh;
+pub(crate) mod config;
+pub(crate) mod mesh;
 pub mod rng;
 
 pub use config::{
