@@ -69,11 +69,7 @@ impl super::ControlLaw for AccelLaw {
         obs: &crate::observation::Observation,
         current: PanTilt,
     ) -> Result<LawOutput, Degeneracy> {
-        let _ = current;
-        match obs {
-            crate::observation::Observation::Affine(a) => control(a, current, p.lambda),
-            _ => Err(super::wrong(Self::NAME)),
-        }
+        control(super::affine_of(obs, Self::NAME)?, current, p.lambda)
     }
 }
 

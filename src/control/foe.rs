@@ -65,13 +65,9 @@ impl super::ControlLaw for FoeLaw {
     fn compute(
         p: &super::LawParams,
         obs: &crate::observation::Observation,
-        current: PanTilt,
+        _current: PanTilt,
     ) -> Result<LawOutput, Degeneracy> {
-        let _ = current;
-        match obs {
-            crate::observation::Observation::Foe(f) => control(f, p.target, p.lambda),
-            _ => Err(super::wrong(Self::NAME)),
-        }
+        control(super::foe_of(obs, Self::NAME)?, p.target, p.lambda)
     }
 }
 

@@ -112,9 +112,26 @@ laws! {
     Vel22 => vel22::Vel22Law,
 }
 
-/// The observation a law refuses: not of the kind it declared.
-pub(crate) fn wrong(law: &'static str) -> Degeneracy {
-    Degeneracy::WrongObservation { law }
+/// The FOE of an observation, or the refusal of law `law`.
+pub(crate) fn foe_of<'a>(
+    obs: &'a Observation,
+    law: &'static str,
+) -> Result<&'a crate::observation::FoeObservation, Degeneracy> {
+    match obs {
+        Observation::Foe(f) => Ok(f),
+        _ => Err(Degeneracy::WrongObservation { law }),
+    }
+}
+
+/// The affine parameters of an observation, or the refusal of law `law`.
+pub(crate) fn affine_of<'a>(
+    obs: &'a Observation,
+    law: &'static str,
+) -> Result<&'a crate::observation::AffineObservation, Degeneracy> {
+    match obs {
+        Observation::Affine(a) => Ok(a),
+        _ => Err(Degeneracy::WrongObservation { law }),
+    }
 }
 
 /// The `[law]` section of a scenario.
@@ -219,7 +236,9 @@ impl Law {
     /// a NaN command.
     pub fn compute(&self, obs: &Observation, current: PanTilt) -> Result<LawOutput, Degeneracy> {
         if !self.kind.needs().satisfied_by(obs.kind()) {
-            return Err(wrong(self.kind.name()));
+            return Err(Degeneracy::WrongObservation {
+                law: self.kind.name(),
+            });
         }
         let out = self.kind.compute(&self.params, obs, current)?;
         let (Command::Velocity(w) | Command::Acceleration(w)) = out.command;

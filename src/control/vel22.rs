@@ -52,13 +52,9 @@ impl super::ControlLaw for Vel22Law {
     fn compute(
         p: &super::LawParams,
         obs: &crate::observation::Observation,
-        current: crate::observation::PanTilt,
+        _current: crate::observation::PanTilt,
     ) -> Result<LawOutput, Degeneracy> {
-        let _ = current;
-        match obs {
-            crate::observation::Observation::Affine(a) => control(a, p.lambda),
-            _ => Err(super::wrong(Self::NAME)),
-        }
+        control(super::affine_of(obs, Self::NAME)?, p.lambda)
     }
 }
 

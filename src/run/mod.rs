@@ -209,16 +209,19 @@ fn check_output(path: &Path, what: &str, create_dir: bool) -> Result<(), InputEr
     Ok(())
 }
 
-/// Runs the loop of `world` with the sinks, recording included.
-fn run_world<W>(
+/// Runs the loop of `world` with the CSV sink and, when there is one, the
+/// recording sink.
+fn run_world<W: World, R: Sink<W>>(
     world: &mut W,
     v: &ValidatedScenario,
-    sink: &mut dyn Sink<W>,
-) -> Result<RunOutcome, WorldError>
-where
-    W: World,
-{
-    ControlLoop::new(v.law(), &v.scenario().control).run(world, sink)
+    csv: &mut csv::CsvSink,
+    recording: &mut Option<R>,
+) -> Result<RunOutcome, WorldError> {
+    let lp = ControlLoop::new(v.law(), &v.scenario().control);
+    match recording {
+        Some(r) => lp.run(world, &mut (csv, r)),
+        None => lp.run(world, csv),
+    }
 }
 
 /// The recording's store id: the scenario's name and seed, so that a
@@ -270,31 +273,18 @@ pub fn run_scenario(
         }
         None => None,
     };
+    // Without rerun the recording slot holds the no-op sink `()`.
+    #[cfg(not(feature = "rerun"))]
+    let mut recording: Option<()> = None;
     #[cfg(not(feature = "rerun"))]
     if out.is_some() {
         warn("built without the `rerun` feature: no recording is written");
     }
     let (outcome, extra) = match &mut world {
-        BuiltWorld::Kinematic(w) => {
-            #[cfg(feature = "rerun")]
-            let o = match &mut recording {
-                Some(r) => run_world(w, &v, &mut (&mut csv, r))?,
-                None => run_world(w, &v, &mut csv)?,
-            };
-            #[cfg(not(feature = "rerun"))]
-            let o = run_world(w, &v, &mut csv)?;
-            (o, w.summary())
-        }
+        BuiltWorld::Kinematic(w) => (run_world(w, &v, &mut csv, &mut recording)?, w.summary()),
         BuiltWorld::Robot(w) => {
             let w = w.as_mut();
-            #[cfg(feature = "rerun")]
-            let o = match &mut recording {
-                Some(r) => run_world(w, &v, &mut (&mut csv, r))?,
-                None => run_world(w, &v, &mut csv)?,
-            };
-            #[cfg(not(feature = "rerun"))]
-            let o = run_world(w, &v, &mut csv)?;
-            (o, w.summary())
+            (run_world(w, &v, &mut csv, &mut recording)?, w.summary())
         }
     };
     #[cfg(feature = "rerun")]
