@@ -19,11 +19,17 @@
 //! decoder. [`RecordingSink`] is the [`crate::servo::Sink`] that writes a run.
 //!
 //! The file is written under a temporary name beside the target and renamed
-//! when the run completes: a failed run leaves no recording behind. The
-//! recording id is derived from the scenario's name and seed, and the
-//! recording's start time is fixed (not the wall clock), so that the store
-//! is identified the same way on every run of a scenario.
+//! when the run completes: a failed run leaves no recording behind.
+//!
+//! A recording is deterministic: two runs of a scenario write byte-identical
+//! files. The recording id is derived from the scenario's name and seed, the
+//! start time is fixed, no wall-clock timeline is logged, the batcher never
+//! flushes on a timer, and [`Recorder::finish`] rewrites the random ids the
+//! SDK stamps (see `src/record/determinism.rs`). With `--spawn` the batcher keeps its
+//! live-friendly timer, so chunk boundaries (and the file's bytes) may then
+//! differ from run to run; the contents do not.
 
+mod determinism;
 pub mod inspect;
 mod layout;
 mod sink;
@@ -159,6 +165,8 @@ const SERIES: &[Series] = &[
 pub struct Recorder {
     rec: RecordingStream,
     path: PathBuf,
+    /// The recording's store id (the blueprint's is derived from it).
+    recording_id: String,
     /// Where the stream writes until [`Recorder::finish`] renames it.
     partial: PathBuf,
     committed: bool,
@@ -175,11 +183,31 @@ fn partial_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.partial"))
 }
 
+/// The batcher of a file-only recording: no flush on a timer, so that the
+/// chunks are a pure function of what was logged. It still flushes an entity
+/// whose pending rows reach the default size threshold, which bounds the
+/// memory held and depends only on the data; the rest is flushed by
+/// [`Recorder::finish`]. Explicit, so the `RERUN_FLUSH_*` environment
+/// variables do not apply either.
+fn deterministic_batcher() -> rerun::log::ChunkBatcherConfig {
+    rerun::log::ChunkBatcherConfig {
+        flush_tick: std::time::Duration::MAX,
+        flush_num_rows: u64::MAX,
+        ..rerun::log::ChunkBatcherConfig::DEFAULT
+    }
+}
+
 impl Recorder {
     /// Opens `path` for writing (creating parent directories) and, with
     /// `spawn`, also streams to a Rerun viewer started for the purpose.
     /// `recording_id` names the store (derive it from the scenario's name
-    /// and seed). Returns the recorder and a warning when spawning failed.
+    /// and seed); the blueprint store is `RECORDING_ID-blueprint`. Returns
+    /// the recorder and a warning when spawning failed.
+    ///
+    /// No wall-clock timeline (`log_time`, `log_tick`) is logged. Without
+    /// `spawn` the batcher does not flush on a timer, so the file is
+    /// byte-identical from run to run; with `spawn` it keeps the SDK's
+    /// live-friendly default and only the contents are reproducible.
     pub fn create(
         path: &Path,
         recording_id: &str,
@@ -200,6 +228,12 @@ impl Recorder {
             .recording_id(recording_id)
             .recording_started(rerun::datatypes::TimeInt(0));
         let mut warning = None;
+        let save_only = |builder: rerun::RecordingStreamBuilder| {
+            builder
+                .batcher_config(deterministic_batcher())
+                .save(&partial)
+                .map_err(|e| err(e.to_string()))
+        };
         let rec = if spawn {
             match rerun::spawn(&rerun::SpawnOptions::default()) {
                 Ok(_) => {
@@ -213,15 +247,18 @@ impl Recorder {
                     warning = Some(format!(
                         "could not spawn a Rerun viewer ({e}); writing the file only"
                     ));
-                    builder.save(&partial).map_err(|e| err(e.to_string()))?
+                    save_only(builder)?
                 }
             }
         } else {
-            builder.save(&partial).map_err(|e| err(e.to_string()))?
+            save_only(builder)?
         };
+        rec.set_log_time_enabled(false);
+        rec.set_log_tick_enabled(false);
         let me = Self {
             rec,
             path: path.to_path_buf(),
+            recording_id: recording_id.to_string(),
             partial,
             committed: false,
             first_error: RefCell::new(None),
@@ -345,8 +382,11 @@ impl Recorder {
         self.log("events", &rerun::TextLog::new(text.to_string()));
     }
 
-    /// Flushes everything to disk and gives the file its name. Returns the
-    /// first logging error, if any, as a warning for the user.
+    /// Flushes everything to disk, rewrites the file with deterministic ids
+    /// (see `src/record/determinism.rs`) and gives it its name. Returns the first logging
+    /// error, if any, as a warning for the user; so is a file that could not
+    /// be rewritten (it is then kept as the SDK wrote it: complete, but not
+    /// byte-identical from run to run).
     pub fn finish(mut self) -> Result<Option<String>, RecordError> {
         let err = |m: String| RecordError {
             path: self.path.clone(),
@@ -354,15 +394,25 @@ impl Recorder {
         };
         self.rec.flush_blocking().map_err(|e| err(e.to_string()))?;
         self.rec.disconnect();
+        let mut warnings = Vec::new();
+        if let Some(e) = self.first_error.borrow_mut().take() {
+            warnings.push(format!(
+                "{}: some data could not be recorded: {e}",
+                self.path.display()
+            ));
+        }
+        match determinism::canonical_rrd(&self.partial, &self.recording_id) {
+            Ok(bytes) => std::fs::write(&self.partial, bytes)
+                .map_err(|e| err(format!("cannot write recording: {e}")))?,
+            Err(e) => warnings.push(format!(
+                "{}: recording kept as written, not made deterministic: {e}",
+                self.path.display()
+            )),
+        }
         std::fs::rename(&self.partial, &self.path)
             .map_err(|e| err(format!("cannot write recording: {e}")))?;
         self.committed = true;
-        Ok(self.first_error.borrow_mut().take().map(|e| {
-            format!(
-                "{}: some data could not be recorded: {e}",
-                self.path.display()
-            )
-        }))
+        Ok((!warnings.is_empty()).then(|| warnings.join("; ")))
     }
 }
 

@@ -7,5 +7,6 @@ mod common;
 mod detection;
 mod golden;
 mod kinematic_paper;
+mod recording;
 mod robot;
 mod validation;
