@@ -4,16 +4,18 @@
 //! [`prepare`] does everything that can fail on bad input (it is also what
 //! `dynservo validate` runs), so that a run that fails on bad input has
 //! opened no file. [`run_scenario`] then streams every tick to the sinks:
-//! the Rerun recording ([`crate::record::RecordingSink`], feature `rerun`)
-//! and the CSV table ([`csv::CsvSink`]); the JSON [`Summary`] is written last.
+//! the Rerun recording ([`crate::record::RecordingSink`], feature `rerun`),
+//! the CSV table ([`csv::CsvSink`]) and the JSON summary ([`SummarySink`]);
+//! the table and the summary are written when the run has completed.
 
 pub mod csv;
+mod summary;
+
+pub use summary::{Summary, SummarySink};
 
 use crate::scenario::{InputError, LoadedScenario, ValidatedScenario, WorldKind};
 use crate::servo::{ControlLoop, RunOutcome, Sink, World, WorldError};
 use crate::world::{KinematicWorld, RobotExperiment, RobotSetup, SetupError};
-use serde::Serialize;
-use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -30,46 +32,6 @@ pub struct RunOptions {
     pub spawn: bool,
     /// Write no recording at all.
     pub no_recording: bool,
-}
-
-/// The summary of a run (`run --json`).
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Summary {
-    /// Scenario name.
-    pub scenario: String,
-    /// Law name (`foe`, `accel`, `vel20`, `vel22`).
-    pub law: String,
-    /// World (`kinematic` or `robot`).
-    pub world: String,
-    /// Control mode (`discrete` or `continuous`).
-    pub mode: String,
-    /// Iterations run.
-    pub iterations: usize,
-    /// True angle between optical axis and translation after the last iteration, degrees.
-    pub final_angle_deg: f64,
-    /// Whether the run converged.
-    pub converged: bool,
-    /// How the run ended (`converged`, `reversed`, `fixation`, `max_iterations`, `degenerate:<code>`, …).
-    pub status: String,
-    /// Final translation in the camera frame.
-    pub final_translation: [f64; 3],
-    /// Iterations whose observation was degenerate.
-    pub degenerate_iterations: usize,
-    /// The recording written (empty when none).
-    pub recording: String,
-    /// World-specific extras (robot: tracking error; detection metrics).
-    #[serde(flatten)]
-    pub extra: BTreeMap<String, serde_json::Value>,
-}
-
-impl Summary {
-    /// The one-line summary printed last by `run`.
-    pub fn one_line(&self) -> String {
-        format!(
-            "{}: {} law, {} iterations, final angle {:.4}°, status {}",
-            self.scenario, self.law, self.iterations, self.final_angle_deg, self.status
-        )
-    }
 }
 
 /// Why a run failed.
@@ -214,13 +176,13 @@ fn check_output(path: &Path, what: &str, create_dir: bool) -> Result<(), InputEr
 fn run_world<W: World, R: Sink<W>>(
     world: &mut W,
     v: &ValidatedScenario,
-    csv: &mut csv::CsvSink,
+    outputs: &mut (csv::CsvSink, SummarySink),
     recording: &mut Option<R>,
 ) -> Result<RunOutcome, WorldError> {
     let lp = ControlLoop::new(v.law(), &v.scenario().control);
     match recording {
-        Some(r) => lp.run(world, &mut (csv, r)),
-        None => lp.run(world, csv),
+        Some(r) => lp.run(world, &mut (outputs, r)),
+        None => lp.run(world, outputs),
     }
 }
 
@@ -259,7 +221,24 @@ pub fn run_scenario(
     if let Some(p) = &out {
         check_output(p, "recording", true)?;
     }
-    let mut csv = csv::CsvSink::default();
+    let recorded = if cfg!(feature = "rerun") {
+        out.as_ref()
+    } else {
+        None
+    };
+    let recorded = recorded
+        .map(|p| p.display().to_string())
+        .unwrap_or_default();
+    let mut outputs = (
+        csv::CsvSink::default(),
+        SummarySink::new(
+            &sc.scenario.name,
+            v.law().kind().name(),
+            &format!("{:?}", sc.scenario.world).to_lowercase(),
+            &format!("{:?}", sc.control.mode).to_lowercase(),
+            &recorded,
+        ),
+    );
     #[cfg(feature = "rerun")]
     let mut recording = match &out {
         Some(p) => {
@@ -280,12 +259,9 @@ pub fn run_scenario(
     if out.is_some() {
         warn("built without the `rerun` feature: no recording is written");
     }
-    let (outcome, extra) = match &mut world {
-        BuiltWorld::Kinematic(w) => (run_world(w, &v, &mut csv, &mut recording)?, w.summary()),
-        BuiltWorld::Robot(w) => {
-            let w = w.as_mut();
-            (run_world(w, &v, &mut csv, &mut recording)?, w.summary())
-        }
+    match &mut world {
+        BuiltWorld::Kinematic(w) => run_world(w, &v, &mut outputs, &mut recording)?,
+        BuiltWorld::Robot(w) => run_world(w.as_mut(), &v, &mut outputs, &mut recording)?,
     };
     #[cfg(feature = "rerun")]
     if let Some(r) = recording {
@@ -297,27 +273,10 @@ pub fn run_scenario(
             warn(&w);
         }
     }
-    let recorded = if cfg!(feature = "rerun") {
-        out.as_ref()
-    } else {
-        None
-    };
-    let summary = Summary {
-        scenario: sc.scenario.name.clone(),
-        law: v.law().kind().name().to_string(),
-        world: format!("{:?}", sc.scenario.world).to_lowercase(),
-        mode: format!("{:?}", sc.control.mode).to_lowercase(),
-        iterations: outcome.records.len(),
-        final_angle_deg: outcome.final_angle_deg,
-        converged: outcome.status.converged(),
-        status: outcome.status.to_string(),
-        final_translation: outcome.final_translation,
-        degenerate_iterations: outcome.degenerate_iterations(),
-        recording: recorded
-            .map(|p| p.display().to_string())
-            .unwrap_or_default(),
-        extra,
-    };
+    let (csv, summary) = outputs;
+    let summary = summary
+        .into_summary()
+        .ok_or_else(|| RunError::Failed("the run did not finish".into()))?;
     if let Some(p) = &opts.csv {
         csv.write(p)
             .map_err(|e| RunError::Failed(format!("{}: {e}", p.display())))?;
