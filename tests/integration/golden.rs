@@ -1,6 +1,8 @@
 //! Every built-in scenario gives the CSV it gave before the redesign of the
-//! control loop (tests/golden/NAME.csv, written by the pre-redesign binary),
-//! byte for byte, with the SIMD kernels and with `DYNSERVO_SIMD=portable`.
+//! control loop (tests/golden/NAME.csv, written by the binary of commit
+//! b764ede), byte for byte, with the SIMD kernels and with
+//! `DYNSERVO_SIMD=portable`; and the same JSON summary, value for value
+//! (tests/golden/NAME.json, the same run's `--json` less its recording path).
 
 use crate::common::tmpdir;
 use dynservo::run::{run_scenario, RunOptions};
