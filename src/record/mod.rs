@@ -11,7 +11,8 @@
 //! | `plots/task/norm` | `‖s − s*‖` |
 //! | `plots/angle/deg` | angle between `T` and the optical axis, degrees |
 //! | `plots/foe/{x,y}`, `plots/foe_true/{x,y}` | observed and true FOE (focal units) |
-//! | `plots/affine/{a1…a6}`, `plots/tau/tau_c` | affine parameters and τc |
+//! | `plots/affine/{a1…a6}`, `plots/tau/tau_c` | affine parameters and the observed τc |
+//! | `plots/tau/tau_c_true` | true τc = Z0/W, Z0 the depth along the optical axis (robot world: a parry3d ray cast on the scene) |
 //! | `events` | degeneracies and the final status, as text log |
 //!
 //! A blueprint lays out the report's four plots (translation, rotation, task
@@ -158,6 +159,11 @@ const SERIES: &[Series] = &[
         path: "plots/tau/tau_c",
         name: "τc",
         color: [77, 77, 77],
+    },
+    Series {
+        path: "plots/tau/tau_c_true",
+        name: "true τc (Z0/W)",
+        color: [166, 206, 227],
     },
 ];
 
@@ -363,6 +369,9 @@ impl Recorder {
             if it != 0.0 {
                 self.scalar("plots/tau/tau_c", 1.0 / it);
             }
+        }
+        if let Some(t) = r.tau_c_true {
+            self.scalar("plots/tau/tau_c_true", t);
         }
         if let Some(code) = r.degeneracy {
             self.event(&format!(

@@ -11,6 +11,7 @@
 
 pub(crate) mod config;
 pub(crate) mod mesh;
+mod query;
 pub mod rng;
 
 pub use config::{
@@ -18,6 +19,7 @@ pub use config::{
     TextureConfig,
 };
 pub use mesh::MeshData;
+pub use query::SceneQuery;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::FieldError;

@@ -121,6 +121,7 @@ impl ControlLoop {
             translation: t,
             angle_deg: obs.truth.angle_deg(),
             foe_true: obs.truth.foe(),
+            tau_c_true: obs.truth.tau_c(),
             foe: obs.foe.map(|f| [f.x, f.y]),
             affine: obs.affine.map(|a| a.0),
             inv_tau: obs.affine.map(|a| a.inv_tau()),

@@ -25,6 +25,9 @@ pub struct TickRecord {
     pub affine: Option<[f64; 6]>,
     /// Observed `1/τc` (Eq. 17), when available.
     pub inv_tau: Option<f64>,
+    /// True time to contact `τc = Z0/W` along the optical axis (Eq. 17), when
+    /// the world knows the depth and `W > 0`; compare with the observed `1/τc`.
+    pub tau_c_true: Option<f64>,
     /// Degeneracy code of this iteration (`None` when the law produced a command).
     pub degeneracy: Option<&'static str>,
 }

@@ -16,12 +16,23 @@ pub struct Truth {
     /// axis) in the world frame. In the kinematic world the position is in
     /// focal units and the world frame is the camera frame at tick 0.
     pub camera_pose: Pose,
+    /// Depth of the scene along the optical axis (the `Z0` of Eq. 13), in
+    /// the units of the translation's length; `None` when the axis meets
+    /// nothing.
+    pub depth: Option<f64>,
 }
 
 impl Truth {
     /// Angle between the translation and the optical axis, degrees.
     pub fn angle_deg(&self) -> f64 {
         super::angle_to_axis_deg(self.translation)
+    }
+
+    /// The true time to contact `τc = Z0 / W` (Eq. 17), when the camera
+    /// approaches the surface on its axis (`W > 0`).
+    pub fn tau_c(&self) -> Option<f64> {
+        let w = self.translation[2];
+        self.depth.filter(|_| w > 0.0).map(|z| z / w)
     }
 
     /// The true FOE `(U/W, V/W)` in focal units, when `W ≠ 0` (for `W < 0`

@@ -260,6 +260,7 @@ impl World for KinematicWorld {
         Truth {
             translation: self.t,
             camera_pose: self.camera_pose(),
+            depth: Some(self.cfg.z0),
         }
     }
 }

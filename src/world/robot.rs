@@ -28,7 +28,7 @@ use crate::motion::{Estimator, EstimatorConfig};
 use crate::observation::{ObservationKind, PanTilt};
 use crate::render::{Frame, Renderer};
 use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotWorld, StepReport};
-use crate::scene::{Scene, SceneConfig, MOVING_BOX_ID};
+use crate::scene::{Scene, SceneConfig, SceneQuery, MOVING_BOX_ID};
 use crate::servo::{ControlMode, Observed, Truth, World, WorldError, WorldStop};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
@@ -205,6 +205,8 @@ pub struct DetectionOutcome {
 pub struct RobotExperiment {
     arm: RobotWorld,
     scene: Scene,
+    /// The scene as parry shapes, for the true depth along the optical axis.
+    scene_query: SceneQuery,
     renderer: Renderer,
     estimator: Estimator,
     frames: [Frame; 2],
@@ -270,8 +272,10 @@ impl RobotExperiment {
         };
         let velocity = s.run.translation_direction(&start) * s.run.speed;
         let q_start = arm.joint_positions();
+        let scene_query = SceneQuery::new(&scene);
         Ok(Self {
             q_start,
+            scene_query,
             arm,
             scene,
             renderer,
@@ -330,8 +334,14 @@ impl RobotExperiment {
     }
 
     /// The truth at a camera pose: the translation in the camera frame.
-    fn truth_at(&self, pose: &Pose) -> Truth {
+    fn truth_at(&self, pose: &Pose, box_pose: Option<&Pose>) -> Truth {
         Truth {
+            depth: self.scene_query.distance_along(
+                pose.translation,
+                pose.optical_axis(),
+                box_pose,
+                100.0,
+            ),
             translation: (pose.rotation.inverse() * self.velocity).to_array(),
             camera_pose: *pose,
         }
@@ -474,7 +484,7 @@ impl World for RobotExperiment {
         self.detect();
         Ok(Observed {
             sim_time: t0,
-            truth: self.truth_at(&pose0),
+            truth: self.truth_at(&pose0, self.pair_poses[0].1.as_ref()),
             observation: est.map(|e| e.observation),
             foe,
             affine,
@@ -498,7 +508,7 @@ impl World for RobotExperiment {
     }
 
     fn truth(&self) -> Truth {
-        self.truth_at(&self.arm.camera_pose())
+        self.truth_at(&self.arm.camera_pose(), self.arm.moving_box_pose().as_ref())
     }
 
     fn stop(&self) -> Option<WorldStop> {

@@ -264,3 +264,36 @@ fn robot_final_angles_are_pinned() {
         assert_eq!(s.status, status, "{name}");
     }
 }
+
+/// The recording plots the true time to contact (depth along the optical
+/// axis by a parry3d ray cast on the scene, over W) beside the estimated
+/// one (Eq. 17, 1/τc ≈ (a2 + a6)/2): they agree to within the bias of
+/// Eq. 17 on a floor inclined at 60° to the optical axis (the estimate is
+/// about 7% long).
+#[test]
+fn true_time_to_contact_is_recorded_beside_the_estimate() {
+    let d = tmpdir("tau-true");
+    run_builtin("robot-vel22-discrete", &d);
+    let ins = dynservo::record::inspect::read(&d.join("robot-vel22-discrete.rrd")).unwrap();
+    let est = ins.series("plots/tau/tau_c").unwrap();
+    let truth = ins.series("plots/tau/tau_c_true").unwrap();
+    assert_eq!(truth.len(), ins.iterations);
+    let mut ratios: Vec<f64> = est
+        .iter()
+        .zip(truth)
+        .map(|((i, e), (j, t))| {
+            assert_eq!(i, j);
+            e / t
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    let (lo, hi) = (ratios[0], ratios[ratios.len() - 1]);
+    // Measured: median 1.070, range 0.903 … 1.126 (70 iterations).
+    assert!(truth.iter().all(|(_, t)| t.is_finite() && *t > 0.0));
+    assert!(
+        (0.95..1.2).contains(&median),
+        "median estimated/true τc {median}"
+    );
+    assert!(lo > 0.85 && hi < 1.2, "estimated/true τc in {lo} … {hi}");
+}
