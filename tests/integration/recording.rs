@@ -243,15 +243,7 @@ fn blueprint_references(c: &Chunk) -> (Vec<String>, Vec<[u8; 16]>) {
 }
 
 fn uuid_text(b: &[u8; 16]) -> String {
-    let h: String = b.iter().map(|x| format!("{x:02x}")).collect();
-    format!(
-        "{}-{}-{}-{}-{}",
-        &h[0..8],
-        &h[8..12],
-        &h[12..16],
-        &h[16..20],
-        &h[20..]
-    )
+    uuid::Uuid::from_bytes(*b).hyphenated().to_string()
 }
 
 #[test]
