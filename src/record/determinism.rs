@@ -67,7 +67,15 @@ pub(crate) fn blueprint_id(recording_id: &str) -> String {
 /// the module doc). `recording_id` names the blueprint store. Fails, with a
 /// message, on a file rerun cannot decode or a chunk it cannot rebuild.
 pub(crate) fn canonical_rrd(path: &Path, recording_id: &str) -> Result<Vec<u8>, String> {
-    let messages = read_messages(path)?;
+    canonical_rrd_from(read_messages(path)?, recording_id)
+}
+
+/// The canonical encoding of a recording's messages (as a memory sink
+/// holds them); see [`canonical_rrd`].
+pub(crate) fn canonical_rrd_from(
+    messages: Vec<LogMsg>,
+    recording_id: &str,
+) -> Result<Vec<u8>, String> {
     let messages = canonical_messages(messages, recording_id)?;
     let mut encoder = Encoder::new_eager(
         rerun::external::re_build_info::CrateVersion::LOCAL,

@@ -173,8 +173,12 @@ pub struct Recorder {
     path: PathBuf,
     /// The recording's store id (the blueprint's is derived from it).
     recording_id: String,
-    /// Where the stream writes until [`Recorder::finish`] renames it.
+    /// Where the file is written until [`Recorder::finish`] renames it.
     partial: PathBuf,
+    /// The messages of a file-only recording, kept in memory and encoded
+    /// once, canonically, by [`Recorder::finish`] (`None` with `--spawn`:
+    /// the stream writes `partial` itself).
+    memory: Option<rerun::sink::MemorySinkStorage>,
     committed: bool,
     /// The first logging error, reported once as a warning.
     first_error: RefCell<Option<String>>,
@@ -237,17 +241,19 @@ impl Recorder {
         let save_only = |builder: rerun::RecordingStreamBuilder| {
             builder
                 .batcher_config(deterministic_batcher())
-                .save(&partial)
+                .memory()
+                .map(|(rec, storage)| (rec, Some(storage)))
                 .map_err(|e| err(e.to_string()))
         };
-        let rec = if spawn {
+        let (rec, memory) = if spawn {
             match rerun::spawn(&rerun::SpawnOptions::default()) {
                 Ok(_) => {
                     let file =
                         rerun::sink::FileSink::new(&partial).map_err(|e| err(e.to_string()))?;
-                    builder
+                    let rec = builder
                         .set_sinks((rerun::sink::GrpcSink::default(), file))
-                        .map_err(|e| err(e.to_string()))?
+                        .map_err(|e| err(e.to_string()))?;
+                    (rec, None)
                 }
                 Err(e) => {
                     warning = Some(format!(
@@ -266,6 +272,7 @@ impl Recorder {
             path: path.to_path_buf(),
             recording_id: recording_id.to_string(),
             partial,
+            memory,
             committed: false,
             first_error: RefCell::new(None),
         };
@@ -401,7 +408,13 @@ impl Recorder {
             path: self.path.clone(),
             message: m,
         };
-        self.rec.flush_blocking().map_err(|e| err(e.to_string()))?;
+        let messages = match &self.memory {
+            Some(storage) => Some(storage.take()),
+            None => {
+                self.rec.flush_blocking().map_err(|e| err(e.to_string()))?;
+                None
+            }
+        };
         self.rec.disconnect();
         let mut warnings = Vec::new();
         if let Some(e) = self.first_error.borrow_mut().take() {
@@ -410,14 +423,23 @@ impl Recorder {
                 self.path.display()
             ));
         }
-        match determinism::canonical_rrd(&self.partial, &self.recording_id) {
-            Ok(bytes) => std::fs::write(&self.partial, bytes)
-                .map_err(|e| err(format!("cannot write recording: {e}")))?,
-            Err(e) => warnings.push(format!(
-                "{}: recording kept as written, not made deterministic: {e}",
-                self.path.display()
-            )),
-        }
+        let bytes = match messages {
+            Some(m) => determinism::canonical_rrd_from(m, &self.recording_id)
+                .map_err(|e| err(format!("cannot encode recording: {e}")))?,
+            None => match determinism::canonical_rrd(&self.partial, &self.recording_id) {
+                Ok(bytes) => bytes,
+                Err(e) => {
+                    warnings.push(format!(
+                        "{}: recording kept as written, not made deterministic: {e}",
+                        self.path.display()
+                    ));
+                    std::fs::read(&self.partial)
+                        .map_err(|e| err(format!("cannot write recording: {e}")))?
+                }
+            },
+        };
+        std::fs::write(&self.partial, bytes)
+            .map_err(|e| err(format!("cannot write recording: {e}")))?;
         std::fs::rename(&self.partial, &self.path)
             .map_err(|e| err(format!("cannot write recording: {e}")))?;
         self.committed = true;
