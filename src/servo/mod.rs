@@ -17,6 +17,23 @@
 //! | `sink.rs` | the [`Sink`] trait |
 //! | `tick.rs` | [`TickRecord`], one row per iteration |
 //! | `status.rs` | [`RunStatus`] and [`classify`] |
+//!
+//! Fig. 10 of the report in a few lines (the example of README.md):
+//!
+//! ```
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! use dynservo::control::{Law, LawConfig, LawKind};
+//! use dynservo::servo::{ControlConfig, ControlLoop};
+//! use dynservo::world::{KinematicConfig, KinematicWorld};
+//!
+//! let law = Law::new(&LawConfig { name: LawKind::Vel22, lambda: 0.1, target: [0.0, 0.0] })?;
+//! let mut world = KinematicWorld::new(&KinematicConfig::default(), dynservo::camera::Intrinsics::report_default())?;
+//! let outcome = ControlLoop::new(&law, &ControlConfig::default()).run(&mut world, &mut ())?;
+//! println!("{} after {} ticks", outcome.status, outcome.records.len());
+//! assert!(outcome.status.converged() && outcome.records.len() == 100);
+//! # Ok(())
+//! # }
+//! ```
 
 mod config;
 mod control_loop;
