@@ -35,7 +35,7 @@ pub struct EstimateReport {
 
 impl fmt::Display for EstimateReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "method:      {:?}", self.method)?;
+        writeln!(f, "method:      {}", self.method.name())?;
         writeln!(f, "status:      {}", self.status)?;
         if let Some(m) = &self.message {
             writeln!(f, "reason:      {m}")?;
