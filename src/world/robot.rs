@@ -387,6 +387,8 @@ impl RobotExperiment {
         self.rotation = PanTilt::ZERO;
         self.limit_reached = None;
         self.min_height = f64::INFINITY;
+        self.max_linear_error = 0.0;
+        self.max_angular_error = 0.0;
         self.arm.set_joint_positions(self.q_start)
     }
 
