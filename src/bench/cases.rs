@@ -159,6 +159,39 @@ fn robot_cases(out: &mut Vec<Case>) -> Result<(), String> {
     Ok(())
 }
 
+/// One 0.1 s control period of the arm alone (12 physics steps at 120 Hz,
+/// the commanded twist alternating in sign so that the arm stays put).
+fn physics_cases(out: &mut Vec<Case>) -> Result<(), String> {
+    let loaded = setup("scenario", crate::scenario::load("robot-vel22-discrete"))?;
+    let sc = loaded.scenario.clone();
+    for drive in [crate::robot::Drive::Motor, crate::robot::Drive::Kinematic] {
+        let cfg = crate::robot::RobotConfig {
+            drive,
+            ..sc.robot.clone()
+        };
+        let mut w = setup(
+            "robot",
+            crate::robot::RobotWorld::new(&cfg, &loaded.base_dir),
+        )?;
+        let mut sign = 1.0;
+        out.push(Case {
+            group: "robot",
+            name: format!("{drive:?} drive: one 0.1 s control period (12 physics steps)"),
+            size: None,
+            target_ms: None,
+            run: Box::new(move || {
+                sign = -sign;
+                let twist = crate::robot::CameraTwist {
+                    linear_world: [0.02 * sign, 0.01 * sign, -0.02 * sign],
+                    angular_camera: [0.01 * sign, -0.01 * sign, 0.0],
+                };
+                ok(w.step(twist, 0.1))
+            }),
+        });
+    }
+    Ok(())
+}
+
 fn scenario_case(out: &mut Vec<Case>, name: &'static str, target: f64) -> Result<(), String> {
     let loaded = setup("scenario", crate::scenario::load(name))?;
     let dir = std::env::temp_dir().join(format!("dynservo-bench-{}", std::process::id()));
@@ -185,6 +218,7 @@ pub fn cases() -> Result<Vec<Case>, String> {
     render_cases(&mut out)?;
     detection_cases(&mut out)?;
     robot_cases(&mut out)?;
+    physics_cases(&mut out)?;
     scenario_case(&mut out, "paper-fig10-vel22", 1000.0)?;
     scenario_case(&mut out, "robot-vel22-discrete", 2000.0)?;
     Ok(out)

@@ -108,13 +108,36 @@ fn misalignment_degrades_detection() {
     );
 }
 
+/// The misalignment table of docs/PERFORMANCE.md ("Detection accuracy
+/// against misalignment"), pinned: IoU and false-positive fraction at every
+/// tilt, to the precision the table prints.
 #[test]
-#[ignore]
-fn print_misalignment_table() {
-    let tilts: Vec<f64> = (0..=6).map(|d| d as f64 * 2.5).collect();
+fn misalignment_table_of_performance_md_holds() {
+    let table: [(f64, f64, f64); 7] = [
+        (0.0, 0.794, 0.0054),
+        (2.5, 0.803, 0.0054),
+        (5.0, 0.484, 0.0375),
+        (7.5, 0.090, 0.3871),
+        (10.0, 0.075, 0.4846),
+        (12.5, 0.058, 0.6510),
+        (15.0, 0.054, 0.7044),
+    ];
+    let tilts: Vec<f64> = table.iter().map(|r| r.0).collect();
     let rows =
         misalignment_sweep(&tilts, &PairSpec::default(), &DetectionConfig::default()).unwrap();
-    println!("{}", sweep_table(&rows));
+    let printed = sweep_table(&rows);
+    for (row, (tilt, iou, fp)) in rows.iter().zip(table) {
+        let got = row.iou.unwrap_or(0.0);
+        assert!(
+            (got - iou).abs() <= 5e-4,
+            "{tilt}°: IoU {got} vs {iou}\n{printed}"
+        );
+        let f = row.false_positive_fraction;
+        assert!(
+            (f - fp).abs() <= 5e-5,
+            "{tilt}°: false positives {f} vs {fp}\n{printed}"
+        );
+    }
 }
 
 #[test]
@@ -210,41 +233,6 @@ fn precomputed_derivatives_give_the_same_result() {
     assert_eq!(det2.labels(), &labels[..]);
 }
 
-/// Issue 6 benchmark: ≤ 0.5 ms per 182×128 pair from precomputed
-/// derivatives, single thread, release (run with `--release -- --ignored`).
-#[test]
-#[ignore = "timing: run in release"]
-fn timing_from_derivatives() {
-    let (scene, mut r) = default_scene_renderer().unwrap();
-    let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
-    let k = *r.intrinsics();
-    let mut est =
-        crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
-    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO)
-        .unwrap();
-    let mut det = Detector::new(k, DetectionConfig::default()).unwrap();
-    let d = est.derivatives().clone();
-    det.detect_with_derivatives(&d, 0.1, CENTRE).unwrap();
-    let n = 2000;
-    let mut best = f64::INFINITY;
-    for _ in 0..5 {
-        let t = std::time::Instant::now();
-        for _ in 0..n / 5 {
-            det.detect_with_derivatives(&d, 0.1, CENTRE).unwrap();
-        }
-        best = best.min(t.elapsed().as_secs_f64() / (n / 5) as f64 * 1e3);
-    }
-    let t = std::time::Instant::now();
-    for _ in 0..200 {
-        det.detect(&p.f0, &p.f1, 0.1, CENTRE).unwrap();
-    }
-    let full = t.elapsed().as_secs_f64() / 200.0 * 1e3;
-    println!("detect {}×{}: {best:.3} ms from derivatives (best of 5 × {}), {full:.3} ms with smoothing + derivatives", k.width, k.height, n / 5);
-    if !cfg!(debug_assertions) {
-        assert!(best <= 0.5, "{best:.3} ms");
-    }
-}
-
 /// The four test cases of issue 6 on one scene.
 fn case_specs(scene: &Scene) -> Vec<(&'static str, PairSpec)> {
     let cam0 = crate::scene::default_camera_pose();
@@ -329,62 +317,4 @@ fn targets_hold_on_three_seeds() {
             }
         }
     }
-}
-
-#[test]
-#[ignore = "timing: per-stage breakdown"]
-fn timing_stages() {
-    let (scene, mut r) = default_scene_renderer().unwrap();
-    let p = render_pair(&mut r, &scene, &PairSpec::default()).unwrap();
-    let k = *r.intrinsics();
-    let mut est =
-        crate::motion::Estimator::new(k, crate::motion::EstimatorConfig::default()).unwrap();
-    est.estimate(&p.f0, &p.f1, 0.1, crate::observation::PanTilt::ZERO)
-        .unwrap();
-    let d = est.derivatives().clone();
-    let cfg = DetectionConfig::default();
-    let mut xs = Vec::new();
-    crate::motion::affine::column_positions(&d, &k, &mut xs);
-    let n = 300;
-    let time = |name: &str, f: &mut dyn FnMut()| {
-        let t = std::time::Instant::now();
-        for _ in 0..n {
-            f();
-        }
-        println!(
-            "{name}: {:.4} ms",
-            t.elapsed().as_secs_f64() / n as f64 * 1e3
-        );
-    };
-    time("accumulate", &mut || {
-        std::hint::black_box(accumulate(&d, &k, 2.0, Roi::full(&d), &xs, &UnitWeights));
-    });
-    let mut c = None;
-    let mut ps = data::PlaneScratch::default();
-    time("plane", &mut || {
-        c = data::fit_inverse_depth(&d, &k, CENTRE, &xs, 2.0, 4.0, 0.4, 2, &mut ps)
-    });
-    for passes in [0, 1, 2] {
-        time(&format!("plane passes {passes}"), &mut || {
-            c = data::fit_inverse_depth(&d, &k, CENTRE, &xs, 2.0, 4.0, 0.4, passes, &mut ps)
-        });
-    }
-    let model = RadialModel::plane(CENTRE, c.unwrap(), &k, &cfg);
-    let mut du = Vec::new();
-    time("energies", &mut || {
-        data::data_energies(&d, &k, &model, &cfg, &xs, &mut du);
-    });
-    let (mut tmp, mut agg) = (Vec::new(), Vec::new());
-    time("aggregate", &mut || {
-        data::aggregate(&du, d.width, d.height, 2, &mut tmp, &mut agg)
-    });
-    let mut icm = mrf::Icm::default();
-    let mut sweeps = 0;
-    time("icm", &mut || {
-        sweeps = icm.solve(&agg, d.width, d.height, 0.5, 5);
-    });
-    let active = agg.iter().filter(|v| v.abs() <= 4.0 || v.is_nan()).count();
-    println!("icm: {sweeps} sweeps, {active} active of {}", agg.len());
-    let mut comps = regions::Components::default();
-    time("components", &mut || comps.label(&mut icm, 40));
 }

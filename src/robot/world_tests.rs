@@ -411,34 +411,6 @@ fn link_poses_and_visuals_line_up() {
     assert!((p.rotation * DVec3::Y).z < 0.0);
 }
 
-/// `cargo test --release -- --ignored --nocapture physics_step_cost`
-#[test]
-#[ignore]
-fn physics_step_cost() {
-    for drive in [Drive::Motor, Drive::Kinematic] {
-        let mut w = world(drive);
-        add_box(&mut w);
-        let t = CameraTwist {
-            linear_world: [0.02, 0.01, -0.02],
-            angular_camera: [0.01, -0.01, 0.0],
-        };
-        let n = 200;
-        let mut times = Vec::with_capacity(n);
-        for i in 0..n {
-            let s = if i % 2 == 0 { 1.0 } else { -1.0 };
-            let tt = CameraTwist {
-                linear_world: t.linear_world.map(|v| v * s),
-                angular_camera: t.angular_camera.map(|v| v * s),
-            };
-            let t0 = std::time::Instant::now();
-            w.step(tt, 0.1).unwrap();
-            times.push(t0.elapsed().as_secs_f64() * 1e3);
-        }
-        times.sort_by(f64::total_cmp);
-        println!("{drive:?}: one 0.1 s control period (12 steps at 120 Hz): median {:.3} ms, p90 {:.3} ms", times[n / 2], times[n * 9 / 10]);
-    }
-}
-
 #[test]
 fn arm_collision_shapes_are_optional() {
     let cfg = RobotConfig {
