@@ -55,22 +55,10 @@ pub fn control(
     })
 }
 
-/// The angular-acceleration law (Eq. 18) as a registered [`super::ControlLaw`].
-#[derive(Debug, Clone, Copy)]
-pub struct AccelLaw;
-
-impl super::ControlLaw for AccelLaw {
-    const NAME: &'static str = "accel";
-    const EQUATION: &'static str = "Eq. 18";
-    const NEEDS: crate::observation::ObservationKind = crate::observation::ObservationKind::Affine;
-
-    fn compute(
-        p: &super::LawParams,
-        obs: &crate::observation::Observation,
-        current: PanTilt,
-    ) -> Result<LawOutput, Degeneracy> {
-        control(super::affine_of(obs, Self::NAME)?, current, p.lambda)
-    }
+control_law! {
+    /// The angular-acceleration law (Eq. 18) as a registered [`super::ControlLaw`].
+    AccelLaw, name: "accel", equation: "Eq. 18", needs: Affine,
+    feature: affine_of, |p, a, current| control(a, current, p.lambda)
 }
 
 #[cfg(test)]

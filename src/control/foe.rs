@@ -53,22 +53,10 @@ pub fn control(
     })
 }
 
-/// The FOE law (Eq. 8) as a registered [`super::ControlLaw`].
-#[derive(Debug, Clone, Copy)]
-pub struct FoeLaw;
-
-impl super::ControlLaw for FoeLaw {
-    const NAME: &'static str = "foe";
-    const EQUATION: &'static str = "Eq. 8";
-    const NEEDS: crate::observation::ObservationKind = crate::observation::ObservationKind::Foe;
-
-    fn compute(
-        p: &super::LawParams,
-        obs: &crate::observation::Observation,
-        _current: PanTilt,
-    ) -> Result<LawOutput, Degeneracy> {
-        control(super::foe_of(obs, Self::NAME)?, p.target, p.lambda)
-    }
+control_law! {
+    /// The FOE law (Eq. 8) as a registered [`super::ControlLaw`].
+    FoeLaw, name: "foe", equation: "Eq. 8", needs: Foe,
+    feature: foe_of, |p, f, current| control(f, p.target, p.lambda)
 }
 
 #[cfg(test)]

@@ -15,8 +15,42 @@
 //! | [`LawKind::Vel20`] | `vel20.rs` | Eq. 20 | a1…a6 | angular velocity |
 //! | [`LawKind::Vel22`] | `vel22.rs` | Eq. 22 | a1…a6 + rotation during observation | angular velocity |
 //!
-//! Adding a law: one file with a unit struct implementing [`ControlLaw`],
-//! plus one line in the `laws!` registration below (docs/ARCHITECTURE.md).
+//! Adding a law: one file with a unit struct implementing [`ControlLaw`]
+//! (the `control_law!` shorthand declares both), plus one line in the
+//! `laws!` registration below (docs/ARCHITECTURE.md).
+
+/// Declares a law file's unit struct and its [`ControlLaw`] impl in one
+/// place: the name, the report's equation, the observation it needs, which
+/// feature of the observation it reads (`foe_of` or `affine_of`), and the
+/// law itself as `|params, feature, current| expression`.
+macro_rules! control_law {
+    (
+        $(#[$doc:meta])*
+        $ty:ident, name: $name:literal, equation: $eq:literal, needs: $needs:ident,
+        feature: $of:ident, |$p:ident, $f:ident, $cur:ident| $body:expr
+    ) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy)]
+        pub struct $ty;
+
+        impl $crate::control::ControlLaw for $ty {
+            const NAME: &'static str = $name;
+            const EQUATION: &'static str = $eq;
+            const NEEDS: $crate::observation::ObservationKind =
+                $crate::observation::ObservationKind::$needs;
+
+            fn compute(
+                $p: &$crate::control::LawParams,
+                obs: &$crate::observation::Observation,
+                $cur: $crate::observation::PanTilt,
+            ) -> Result<$crate::control::LawOutput, $crate::observation::Degeneracy> {
+                let $f = $crate::control::$of(obs, Self::NAME)?;
+                let _ = $cur;
+                $body
+            }
+        }
+    };
+}
 
 pub mod accel;
 pub mod foe;

@@ -34,22 +34,10 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     })
 }
 
-/// The angular-velocity law on a1, a4 (Eq. 20) as a registered [`super::ControlLaw`].
-#[derive(Debug, Clone, Copy)]
-pub struct Vel20Law;
-
-impl super::ControlLaw for Vel20Law {
-    const NAME: &'static str = "vel20";
-    const EQUATION: &'static str = "Eq. 20";
-    const NEEDS: crate::observation::ObservationKind = crate::observation::ObservationKind::Affine;
-
-    fn compute(
-        p: &super::LawParams,
-        obs: &crate::observation::Observation,
-        _current: crate::observation::PanTilt,
-    ) -> Result<LawOutput, Degeneracy> {
-        control(super::affine_of(obs, Self::NAME)?, p.lambda)
-    }
+control_law! {
+    /// The angular-velocity law on a1, a4 (Eq. 20) as a registered [`super::ControlLaw`].
+    Vel20Law, name: "vel20", equation: "Eq. 20", needs: Affine,
+    feature: affine_of, |p, a, current| control(a, p.lambda)
 }
 
 #[cfg(test)]

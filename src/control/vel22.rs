@@ -39,23 +39,10 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     })
 }
 
-/// The angular-velocity law on U/Z0, V/Z0 (Eq. 22) as a registered [`super::ControlLaw`].
-#[derive(Debug, Clone, Copy)]
-pub struct Vel22Law;
-
-impl super::ControlLaw for Vel22Law {
-    const NAME: &'static str = "vel22";
-    const EQUATION: &'static str = "Eq. 22";
-    const NEEDS: crate::observation::ObservationKind =
-        crate::observation::ObservationKind::AffineWithRotation;
-
-    fn compute(
-        p: &super::LawParams,
-        obs: &crate::observation::Observation,
-        _current: crate::observation::PanTilt,
-    ) -> Result<LawOutput, Degeneracy> {
-        control(super::affine_of(obs, Self::NAME)?, p.lambda)
-    }
+control_law! {
+    /// The angular-velocity law on U/Z0, V/Z0 (Eq. 22) as a registered [`super::ControlLaw`].
+    Vel22Law, name: "vel22", equation: "Eq. 22", needs: AffineWithRotation,
+    feature: affine_of, |p, a, current| control(a, p.lambda)
 }
 
 #[cfg(test)]

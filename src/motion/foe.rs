@@ -322,7 +322,7 @@ pub fn foe_from_counts(
     Ok(FoeObservation { foe, outside })
 }
 
-/// Sign-count FOE from derivatives: [`count_signs`] then [`foe_from_counts`].
+/// Sign-count FOE from derivatives: `count_signs` then `foe_from_counts`.
 pub fn foe_sign_count(
     d: &Derivatives,
     cam: &Intrinsics,

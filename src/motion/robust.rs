@@ -166,9 +166,6 @@ impl RowWeight for TukeyRow {
     }
 }
 
-/// The Tukey weights the robust estimator hands to
-/// [`crate::motion::affine::accumulate`], for the SIMD parity tests
-/// (`src/simd_tests.rs`), which run the accumulation with them both ways.
 /// The robust multiresolution estimator as a registered [`super::PairMethod`].
 #[derive(Debug, Clone, Copy)]
 pub struct RobustMultiresolution;
@@ -193,6 +190,9 @@ impl super::PairMethod for RobustMultiresolution {
     }
 }
 
+/// The Tukey weights the robust estimator hands to
+/// `crate::motion::affine::accumulate`, for the SIMD parity tests
+/// (`src/simd_tests.rs`), which run the accumulation with them both ways.
 #[cfg(test)]
 pub(crate) fn tukey_weights(cam: Intrinsics, delta: [f64; 8], c: f32) -> impl SampleWeights {
     TukeyWeights { cam, delta, c }

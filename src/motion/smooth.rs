@@ -24,7 +24,7 @@ pub const KERNEL: [f32; 5] = [
     REPORT_KERNEL[4] / REPORT_SUM,
 ];
 
-/// Smooths `src` into `out` with [`KERNEL`] along both axes, using `tmp` as
+/// Smooths `src` into `out` with the report's 5-tap kernel (`KERNEL`) along both axes, using `tmp` as
 /// the intermediate (horizontal-pass) buffer. Both buffers are resized as
 /// needed and reused. Images of any size ≥ 1×1 are accepted.
 pub fn smooth_into(src: &GrayImage, tmp: &mut Vec<f32>, out: &mut GrayImage) {

@@ -77,7 +77,7 @@ fn warp_impl(src: &GrayImage, cam: &Intrinsics, a: &AffineParams, out: &mut Gray
 }
 
 /// Writes `out(p) = src(p + d(p))` for the quadratic planar model
-/// `(a, q)` of [`crate::motion::quadratic`] (focal units per frame, centred on
+/// `(a, q)` of the quadratic planar model (`motion/quadratic.rs`) (focal units per frame, centred on
 /// the principal point). Bilinear, clamped to the border like
 /// [`warp_affine_into`]. Returns the largest displacement (pixels) over a
 /// 9 × 9 grid spanning the image (corners and edges included). `out` is reused.
