@@ -296,3 +296,23 @@ fn blueprint_references_point_at_its_renamed_containers_and_views() {
         assert!(*p == root || listed.contains(p), "{p} is in no container");
     }
 }
+
+/// No series of a recording has data past the run's last iteration (the
+/// final angle is logged at the last iteration, not one past it).
+#[test]
+fn no_series_extends_past_the_last_iteration() {
+    for name in ["paper-fig7-foe", "robot-vel22-discrete"] {
+        let d = tmpdir(&format!("rec-extent-{name}"));
+        let s = run_builtin(name, &d);
+        let ins = inspect::read(&d.join(format!("{name}.rrd"))).unwrap();
+        let last = s.iterations as i64 - 1;
+        assert!(!ins.series.is_empty(), "{name}: no series");
+        for (entity, points) in &ins.series {
+            let max = points.iter().map(|p| p.0).max().unwrap();
+            assert!(
+                max <= last,
+                "{name}: {entity} has data at iteration {max} > {last}"
+            );
+        }
+    }
+}
