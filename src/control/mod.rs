@@ -269,11 +269,8 @@ impl Law {
     /// other laws ignore it). A degenerate observation is an error value, never
     /// a NaN command.
     pub fn compute(&self, obs: &Observation, current: PanTilt) -> Result<LawOutput, Degeneracy> {
-        if !self.kind.needs().satisfied_by(obs.kind()) {
-            return Err(Degeneracy::WrongObservation {
-                law: self.kind.name(),
-            });
-        }
+        // A law refuses an observation of the wrong kind itself (its
+        // `foe_of`/`affine_of` accessor).
         let out = self.kind.compute(&self.params, obs, current)?;
         let (Command::Velocity(w) | Command::Acceleration(w)) = out.command;
         if !w.is_finite() || !out.task.iter().all(|v| v.is_finite()) {

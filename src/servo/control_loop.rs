@@ -123,8 +123,6 @@ impl ControlLoop {
             foe_true: obs.truth.foe(),
             tau_c_true: obs.truth.tau_c(),
             foe: obs.foe.map(|f| [f.x, f.y]),
-            affine: obs.affine.map(|a| a.0),
-            inv_tau: obs.affine.map(|a| a.inv_tau()),
             ..TickRecord::default()
         };
         let outcome = obs.observation.and_then(|o| {

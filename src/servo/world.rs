@@ -2,7 +2,7 @@
 
 use super::ControlMode;
 use crate::camera::{FocalPoint, Pose};
-use crate::observation::{AffineParams, Degeneracy, Observation, ObservationKind, PanTilt};
+use crate::observation::{Degeneracy, Observation, ObservationKind, PanTilt};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -55,8 +55,6 @@ pub struct Observed {
     /// An FOE measured besides the observation (the robot world's sign-count
     /// FOE, computed for every estimator), for the records.
     pub foe: Option<FocalPoint>,
-    /// Affine parameters measured besides the observation, for the records.
-    pub affine: Option<AffineParams>,
 }
 
 /// Why a world stopped the run on its own.

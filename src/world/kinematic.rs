@@ -243,7 +243,6 @@ impl World for KinematicWorld {
             truth: self.truth(),
             observation: self.observation(needs, present),
             foe: None,
-            affine: None,
         })
     }
 

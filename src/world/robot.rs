@@ -479,17 +479,13 @@ impl World for RobotExperiment {
         let est = self
             .estimator
             .estimate(&f0.gray, &f1.gray, self.run.frame_interval, present);
-        let (foe, affine) = match &est {
-            Ok(e) => (e.foe.map(|f| f.foe), e.affine),
-            Err(_) => (None, None),
-        };
+        let foe = est.as_ref().ok().and_then(|e| e.foe.map(|f| f.foe));
         self.detect();
         Ok(Observed {
             sim_time: t0,
             truth: self.truth_at(&pose0, self.pair_poses[0].1.as_ref()),
             observation: est.map(|e| e.observation),
             foe,
-            affine,
         })
     }
 
