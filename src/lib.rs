@@ -16,8 +16,11 @@ pub mod control;
 pub mod detect;
 pub mod error;
 pub mod image;
+pub mod legend;
 pub mod motion;
 pub mod observation;
+#[cfg(feature = "plot")]
+pub mod plot;
 #[cfg(feature = "rerun")]
 pub mod record;
 pub mod render;

@@ -58,6 +58,26 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         frame: u32,
     },
+    /// Draw a run's figure as PNG from its recording or CSV table.
+    ///
+    /// `--what report` is the report's four panels (Figs. 7–10): translation
+    /// U, V, W; rotation A, B; task-function norm; angle. `affine`, `joints`
+    /// and `detection` draw the other series (the last two only from a
+    /// robot run's `.rrd`). Exit status 2 when the input cannot be read or
+    /// lacks the series.
+    Plot {
+        /// A `.rrd` recording or a `--csv` table written by `dynservo run`.
+        input: PathBuf,
+        /// PNG file to write.
+        #[arg(long, value_name = "FIG.png")]
+        out: PathBuf,
+        /// Which figure.
+        #[arg(long, value_enum, default_value_t = crate::plot::Figure::Report)]
+        what: crate::plot::Figure,
+        /// Title (default: the input's file name without extension).
+        #[arg(long)]
+        title: Option<String>,
+    },
     /// Time every stage of the pipeline and print a table.
     Bench {
         /// Fewer repetitions (a quick look, noisier figures).

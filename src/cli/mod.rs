@@ -68,6 +68,25 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             out,
             frame,
         } => estimate::render(&scenario, &out, frame),
+        Command::Plot {
+            input,
+            out,
+            what,
+            title,
+        } => {
+            let s =
+                crate::plot::plot_file(&input, &out, what, title.as_deref()).map_err(
+                    |e| match e {
+                        crate::plot::PlotError::Input(e) => RunError::Input(e),
+                        crate::plot::PlotError::Output(m) => RunError::Failed(m),
+                    },
+                )?;
+            println!(
+                "figure: {} ({}×{} px, {} panels, {} points)",
+                s.out, s.size.0, s.size.1, s.panels, s.points
+            );
+            Ok(())
+        }
         Command::Bench { quick } => {
             crate::bench::print_table(quick).map_err(|e| RunError::Failed(format!("bench: {e}")))
         }

@@ -18,6 +18,9 @@ pub struct Inspection {
     pub entities: BTreeSet<String>,
     /// Scalar series on the `iteration` timeline: entity path → `(iteration, value)`, sorted.
     pub series: BTreeMap<String, Vec<(i64, f64)>>,
+    /// Simulated time (seconds, the `sim_time` timeline) of each iteration,
+    /// from the per-iteration `plots/task/norm` series.
+    pub sim_time: BTreeMap<i64, f64>,
     /// Number of iterations: the points of the per-iteration `plots/task/norm` series.
     pub iterations: usize,
     /// Number of log messages decoded (every store, blueprint included).
@@ -242,6 +245,7 @@ pub fn read(path: &Path) -> Result<Inspection, InspectError> {
     })?;
     let scalar = rerun::Scalars::descriptor_scalars().component;
     let iteration = TimelineName::from("iteration");
+    let sim_time = TimelineName::from("sim_time");
     let mut out = Inspection::default();
     let corrupt = |mut partial: Inspection, reason: String| {
         partial.finish();
@@ -286,6 +290,12 @@ pub fn read(path: &Path) -> Result<Inspection, InspectError> {
             .collect();
         if times.is_empty() {
             continue;
+        }
+        if entity == "plots/task/norm" {
+            let secs = chunk
+                .iter_component_indices(sim_time, scalar)
+                .map(|(t, _)| t.as_i64() as f64 * 1e-9);
+            out.sim_time.extend(times.iter().copied().zip(secs));
         }
         let s = out.series.entry(entity).or_default();
         s.extend(times.into_iter().zip(values));

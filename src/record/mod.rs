@@ -38,11 +38,11 @@ mod world3d;
 
 use crate::servo::TickRecord;
 use rerun::RecordingStream;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-pub use layout::blueprint;
+pub use layout::{blueprint, views, LayoutData, LayoutSpec, ViewSpec};
 pub use sink::RecordingSink;
 
 /// Why a recording could not be written.
@@ -158,7 +158,7 @@ const SERIES: &[Series] = &[
     Series {
         path: "plots/tau/tau_c",
         name: "τc",
-        color: [77, 77, 77],
+        color: [230, 171, 2],
     },
     Series {
         path: "plots/tau/tau_c_true",
@@ -182,6 +182,14 @@ pub struct Recorder {
     committed: bool,
     /// The first logging error, reported once as a warning.
     first_error: RefCell<Option<String>>,
+    /// What the run records (set by [`Recorder::log_scenario`]); the
+    /// blueprint is sent from it.
+    layout: Cell<Option<LayoutSpec>>,
+    /// What the blueprint learns from the data: each plot group's points
+    /// (for the legend corners) and the 3D view's point of interest.
+    layout_data: RefCell<LayoutData>,
+    /// The current iteration and simulated time.
+    now: Cell<(u32, f64)>,
 }
 
 /// The temporary name a recording is written under: `.NAME.partial` beside it.
@@ -275,6 +283,9 @@ impl Recorder {
             memory,
             committed: false,
             first_error: RefCell::new(None),
+            layout: Cell::new(None),
+            layout_data: RefCell::new(LayoutData::default()),
+            now: Cell::new((0, 0.0)),
         };
         me.log_series_styles();
         Ok((me, warning))
@@ -316,28 +327,55 @@ impl Recorder {
 
     fn log_series_styles(&self) {
         for s in SERIES {
+            // No zoom-dependent aggregation: the viewer would draw pairs
+            // of iterations as min/max spikes on a fast transient.
             let style = rerun::SeriesLines::new()
                 .with_names([s.name])
-                .with_colors([s.color]);
+                .with_colors([s.color])
+                .with_widths([2.0])
+                .with_aggregation_policy(rerun::components::AggregationPolicy::Off);
             self.log_static(s.path, &style);
         }
     }
 
-    /// Logs the resolved scenario text and the report-style blueprint.
-    pub fn log_scenario(&self, resolved_toml: &str, is_robot: bool) {
+    /// Logs the resolved scenario text and keeps what the run records
+    /// (`layout`) for its blueprint. A live viewer (`--spawn`) gets the
+    /// blueprint now; a file gets it from [`Recorder::finish`], placed from
+    /// the data: legends in the corner the curves cross least, the 3D view
+    /// aimed at the arm's camera.
+    pub fn log_scenario(&self, resolved_toml: &str, layout: &LayoutSpec) {
         let doc = rerun::TextDocument::new(resolved_toml.to_string());
         self.log_static("scenario", &doc);
-        self.note(blueprint(is_robot).send(
-            &self.rec,
-            rerun::blueprint::BlueprintActivation {
-                make_active: true,
-                make_default: true,
-            },
-        ));
+        self.layout.set(Some(*layout));
+        if self.memory.is_none() {
+            self.send_blueprint();
+        }
+    }
+
+    /// The 3D view looks at `target` (world frame, metres), e.g. the camera
+    /// at the start of a robot run.
+    pub fn set_view_target(&self, target: [f64; 3]) {
+        self.layout_data.borrow_mut().target = Some(target);
+    }
+
+    /// Sends the blueprint for the layout (if [`Recorder::log_scenario`]
+    /// set one) with what is known of the data so far.
+    fn send_blueprint(&self) {
+        let Some(spec) = self.layout.get() else {
+            return;
+        };
+        let data = self.layout_data.borrow();
+        let r = layout::send(&self.rec, &spec, &data);
+        if let Err(e) = r {
+            self.first_error
+                .borrow_mut()
+                .get_or_insert_with(|| format!("blueprint: {e}"));
+        }
     }
 
     /// Sets both timelines for iteration `k` at `sim_time` seconds.
     pub fn set_time(&self, k: u32, sim_time: f64) {
+        self.now.set((k, sim_time));
         self.rec.set_time_sequence("iteration", k as i64);
         self.rec.set_duration_secs("sim_time", sim_time);
     }
@@ -345,6 +383,11 @@ impl Recorder {
     fn scalar(&self, path: &str, v: f64) {
         if v.is_finite() {
             self.log(path, &rerun::Scalars::single(v));
+            if let Some(spec) = self.layout.get() {
+                let (k, t) = self.now.get();
+                let x = if spec.robot { t } else { k as f64 };
+                self.layout_data.borrow_mut().add_point(path, x, v);
+            }
         }
     }
 
@@ -408,6 +451,10 @@ impl Recorder {
             path: self.path.clone(),
             message: m,
         };
+        if self.memory.is_some() {
+            self.send_blueprint();
+            self.rec.flush_blocking().map_err(|e| err(e.to_string()))?;
+        }
         let messages = match &self.memory {
             Some(storage) => Some(storage.take()),
             None => {

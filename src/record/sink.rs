@@ -72,6 +72,8 @@ impl Sink<RobotExperiment> for RecordingSink {
         rec.log_scene(&w.scene().triangle_meshes());
         rec.log_robot_visuals(w.arm().link_visuals());
         rec.log_pinhole(w.camera());
+        let c = w.arm().camera_pose().translation;
+        rec.set_view_target([c.x, c.y, c.z]);
     }
 
     fn tick(&mut self, r: &TickRecord, w: &RobotExperiment) {

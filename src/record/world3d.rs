@@ -7,7 +7,7 @@
 //! |--------|------|
 //! | `world/scene/<name>` | static meshes of floor and clutter |
 //! | `world/scene/moving_box` | the pulled box: static mesh, transform per frame |
-//! | `world/robot/<link>` | transform per step; `…/visual_<i>` static boxes/cylinders |
+//! | `world/robot/<link>` | transform per step; `…/visual_<i>` static solid meshes (URDF boxes, cylinders, capsules, spheres, mesh files) |
 //! | `world/camera` | camera pose per iteration |
 //! | `world/camera/image` | Pinhole (static) and the gray image |
 //! | `world/camera/image/normal_flow` | subsampled normal-flow arrows (pixels, ×10) |
@@ -18,7 +18,7 @@
 
 use super::Recorder;
 use crate::camera::{FocalPoint, Intrinsics, Pose};
-use crate::robot::{LinkVisuals, VisualShape};
+use crate::robot::LinkVisuals;
 use crate::scene::MeshData;
 
 fn transform(p: &Pose) -> rerun::Transform3D {
@@ -49,35 +49,29 @@ impl Recorder {
         }
     }
 
-    /// Logs the robot's link visuals once (static, in link frames).
+    /// Logs the robot's link visuals once (static, in link frames), as
+    /// solid meshes with normals in the URDF material colour. A mesh file
+    /// that cannot be read is reported as an event and left out.
     pub fn log_robot_visuals(&self, links: &[LinkVisuals]) {
         for link in links {
             for (i, v) in link.visuals.iter().enumerate() {
                 let path = format!("world/robot/{}/visual_{i}", link.name);
                 let color = v.rgba.map_or([160, 160, 170, 255], |c| {
-                    c.map(|x| (x * 255.0).round() as u8)
+                    c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
                 });
                 self.log_static(path.as_str(), &transform(&v.origin));
-                self.note(match &v.shape {
-                    VisualShape::Box { size } => self.stream().log_static(
-                        path.as_str(),
-                        &rerun::Boxes3D::from_sizes([[
-                            size[0] as f32,
-                            size[1] as f32,
-                            size[2] as f32,
-                        ]])
-                        .with_colors([color]),
-                    ),
-                    VisualShape::Cylinder { radius, length } => self.stream().log_static(
-                        path.as_str(),
-                        &rerun::Cylinders3D::from_lengths_and_radii(
-                            [*length as f32],
-                            [*radius as f32],
-                        )
-                        .with_colors([color]),
-                    ),
-                    _ => Ok(()),
-                });
+                match v.shape.tessellate() {
+                    Ok(m) => {
+                        let mesh = rerun::Mesh3D::new(m.positions)
+                            .with_triangle_indices(m.triangles)
+                            .with_vertex_normals(m.normals)
+                            .with_albedo_factor(rerun::datatypes::Rgba32::from_unmultiplied_rgba(
+                                color[0], color[1], color[2], color[3],
+                            ));
+                        self.log_static(path.as_str(), &mesh);
+                    }
+                    Err(e) => self.event(&format!("link `{}`: {e}", link.name)),
+                }
             }
         }
     }
@@ -96,7 +90,11 @@ impl Recorder {
             [k.width as f32, k.height as f32],
         )
         .with_principal_point([k.cx as f32, k.cy as f32])
-        .with_image_plane_distance(0.1);
+        // The frustum reaches 0.25 m ahead of the camera, drawn in yellow
+        // with a thick line, so the view direction reads from afar.
+        .with_image_plane_distance(0.25)
+        .with_color(rerun::Color::from_rgb(255, 200, 0))
+        .with_line_width(rerun::Radius::new_ui_points(2.0));
         self.log_static("world/camera/image", &pinhole);
     }
 

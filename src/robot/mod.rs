@@ -9,6 +9,8 @@
 //!   joint chain, independent of rapier.
 //! - `visuals`: the links' visual geometry for recording, mesh paths resolved
 //!   without ROS.
+//! - `visual_mesh`: those visuals as solid triangle meshes ([`VisualMesh`]):
+//!   primitives tessellated, STL/COLLADA/OBJ files read.
 //! - `dls`: damped least-squares inverse of the camera Jacobian and the
 //!   joint-limit scaling.
 //! - `world`: [`RobotWorld`], the rapier world (arm, floor, gravity) driven by
@@ -26,6 +28,7 @@ pub(crate) mod dls;
 pub(crate) mod error;
 pub(crate) mod model;
 pub(crate) mod props;
+pub(crate) mod visual_mesh;
 pub(crate) mod visuals;
 pub(crate) mod world;
 
@@ -33,5 +36,6 @@ pub use chain::{Chain, ChainJoint, JointKind};
 pub use config::{Drive, RobotConfig};
 pub use error::RobotError;
 pub use model::RobotModel;
+pub use visual_mesh::VisualMesh;
 pub use visuals::{LinkVisuals, VisualGeom, VisualShape};
 pub use world::{CameraTwist, RobotWorld, StepReport};

@@ -247,7 +247,7 @@ pub fn run_scenario(
             if let Some(w) = warning {
                 warn(&w);
             }
-            recorder.log_scenario(&sc.to_toml(), sc.scenario.world == WorldKind::Robot);
+            recorder.log_scenario(&sc.to_toml(), &layout_of(&v));
             Some(crate::record::RecordingSink::new(recorder))
         }
         None => None,
@@ -288,4 +288,17 @@ pub fn run_scenario(
             .map_err(|e| RunError::Failed(format!("{}: {e}", p.display())))?;
     }
     Ok(summary)
+}
+
+/// What the recording of `v` holds, for its viewer layout.
+#[cfg(feature = "rerun")]
+pub fn layout_of(v: &ValidatedScenario) -> crate::record::LayoutSpec {
+    let sc = v.scenario();
+    let needs = v.law().kind().needs();
+    crate::record::LayoutSpec {
+        robot: sc.scenario.world == WorldKind::Robot,
+        foe_law: needs == crate::observation::ObservationKind::Foe,
+        affine: needs != crate::observation::ObservationKind::Foe,
+        detection: sc.detection.is_some(),
+    }
 }

@@ -297,22 +297,99 @@ fn blueprint_references_point_at_its_renamed_containers_and_views() {
     }
 }
 
-/// No series of a recording has data past the run's last iteration (the
-/// final angle is logged at the last iteration, not one past it).
+/// No entity of a recording, of any kind (series, images, transforms,
+/// arrows, boxes, events), has data past the run's last iteration on the
+/// `iteration` timeline or past its last `sim_time` (the final angle is
+/// logged at the last iteration, not one past it).
 #[test]
-fn no_series_extends_past_the_last_iteration() {
-    for name in ["paper-fig7-foe", "robot-vel22-discrete"] {
+fn no_entity_has_data_past_the_end_of_the_run() {
+    for name in [
+        "paper-fig7-foe",
+        "robot-vel22-discrete",
+        "robot-detect-moving-box",
+    ] {
         let d = tmpdir(&format!("rec-extent-{name}"));
         let s = run_builtin(name, &d);
-        let ins = inspect::read(&d.join(format!("{name}.rrd"))).unwrap();
+        let path = d.join(format!("{name}.rrd"));
         let last = s.iterations as i64 - 1;
-        assert!(!ins.series.is_empty(), "{name}: no series");
-        for (entity, points) in &ins.series {
-            let max = points.iter().map(|p| p.0).max().unwrap();
+        let times = column(&d.join(format!("{name}.csv")), "sim_time");
+        let last_t = *times.last().unwrap();
+        let (mut checked, mut entities) = (0, BTreeSet::new());
+        for (store, c) in chunks(&path) {
+            if store.is_blueprint() || c.is_static() {
+                continue;
+            }
+            for (timeline, col) in c.timelines() {
+                let max = col.times_raw().iter().copied().max().unwrap();
+                match timeline.as_str() {
+                    "iteration" => assert!(
+                        max <= last,
+                        "{name}: {} at iteration {max} > {last}",
+                        c.entity_path()
+                    ),
+                    "sim_time" => assert!(
+                        max as f64 * 1e-9 <= last_t + 1e-9,
+                        "{name}: {} at sim_time {} s > {last_t} s",
+                        c.entity_path(),
+                        max as f64 * 1e-9
+                    ),
+                    other => panic!("{name}: unexpected timeline {other}"),
+                }
+                checked += col.times_raw().len();
+            }
+            entities.insert(c.entity_path().to_string());
+        }
+        // Images, transforms and series were all among the checked data.
+        assert!(checked > 100, "{name}: {checked} time values");
+        if name.starts_with("robot") {
+            for e in ["/world/camera", "/world/camera/image", "/plots/joints/q0"] {
+                assert!(
+                    entities.contains(e),
+                    "{name}: {e} not checked: {entities:?}"
+                );
+            }
+        }
+    }
+}
+
+/// Every view of the layout gets data: no empty FOE tab for an affine law,
+/// no segmentation view without `[detection]`, and the segmentation is in
+/// the layout when detection is on.
+#[test]
+fn every_view_of_the_layout_has_data() {
+    for name in [
+        "paper-fig7-foe",
+        "paper-fig10-vel22",
+        "robot-foe",
+        "robot-vel22-discrete",
+        "robot-detect-moving-box",
+    ] {
+        let d = tmpdir(&format!("rec-views-{name}"));
+        run_builtin(name, &d);
+        let ins = inspect::read(&d.join(format!("{name}.rrd"))).unwrap();
+        let loaded = scenario::load(name).unwrap();
+        let (v, _) = dynservo::run::prepare(loaded).unwrap();
+        let spec = dynservo::run::layout_of(&v);
+        let views = dynservo::record::views(&spec);
+        for view in &views {
+            let has_data = view.contents.iter().any(|c| {
+                let prefix = c.trim_start_matches('/').trim_end_matches("/**");
+                ins.entities
+                    .iter()
+                    .any(|e| e == prefix || e.starts_with(&format!("{prefix}/")))
+            });
             assert!(
-                max <= last,
-                "{name}: {entity} has data at iteration {max} > {last}"
+                has_data,
+                "{name}: view `{}` {:?} has no data",
+                view.name, view.contents
             );
         }
+        let segmentation = views.iter().any(|v| v.name.starts_with("Moving regions"));
+        assert_eq!(segmentation, spec.detection, "{name}");
+        assert_eq!(
+            views.iter().any(|v| v.class == "Spatial3D"),
+            spec.robot,
+            "{name}"
+        );
     }
 }
