@@ -423,7 +423,12 @@ mod tests {
             .map(|pct| cut_read(bytes.len() * pct / 100))
             .find(|(p, _)| p.messages < full.messages)
             .expect("a cut inside the messages");
-        assert!(partial.messages > 0, "{} of {} messages", partial.messages, full.messages);
+        assert!(
+            partial.messages > 0,
+            "{} of {} messages",
+            partial.messages,
+            full.messages
+        );
         assert!(!partial.entities.is_empty() && partial.entities.is_subset(&full.entities));
         // Cut exactly after the last whole message: no bytes left over, but
         // the end-of-stream marker is missing.

@@ -5,6 +5,7 @@ mod alloc;
 mod cli_errors;
 mod common;
 mod detection;
+mod figures;
 mod golden;
 mod kinematic_paper;
 mod recording;

@@ -393,3 +393,49 @@ fn every_view_of_the_layout_has_data() {
         );
     }
 }
+
+/// The arm is drawn solid: every URDF visual of the AFMA6 is a `Mesh3D`
+/// with triangles and normals (no wireframe `Boxes3D`); every series is
+/// drawn without the viewer's zoom aggregation.
+#[test]
+fn the_arm_is_solid_and_series_are_not_aggregated() {
+    let d = tmpdir("rec-solid");
+    run_builtin("robot-vel22-discrete", &d);
+    let all = chunks(&d.join("robot-vel22-discrete.rrd"));
+    let tri = rerun::Mesh3D::descriptor_triangle_indices().component;
+    let normals = rerun::Mesh3D::descriptor_vertex_normals().component;
+    let boxes = rerun::Boxes3D::descriptor_half_sizes().component;
+    let aggregation = rerun::SeriesLines::descriptor_aggregation_policy().component;
+    let (mut meshes, mut series_styles) = (BTreeSet::new(), BTreeSet::new());
+    for (store, c) in &all {
+        if store.is_blueprint() {
+            continue;
+        }
+        let path = c.entity_path().to_string();
+        assert!(
+            !c.components().contains_component(boxes),
+            "{path}: wireframe box"
+        );
+        if path.starts_with("/world/robot/") && c.components().contains_component(tri) {
+            assert!(
+                c.components().contains_component(normals),
+                "{path}: no normals"
+            );
+            meshes.insert(path.clone());
+        }
+        if c.components().contains_component(aggregation) {
+            series_styles.insert(path);
+        }
+    }
+    // One mesh per `<visual>` of assets/afma6.urdf.
+    let urdf =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/afma6.urdf")).unwrap();
+    assert_eq!(meshes.len(), urdf.matches("<visual>").count(), "{meshes:?}");
+    for s in [
+        "/plots/angle/deg",
+        "/plots/translation/U",
+        "/plots/tau/tau_c",
+    ] {
+        assert!(series_styles.contains(s), "{s}: {series_styles:?}");
+    }
+}
