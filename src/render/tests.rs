@@ -575,3 +575,31 @@ fn convex_polygon_covers_exactly_what_its_triangle_fan_covers() {
         );
     }
 }
+
+#[test]
+fn render_to_u8_is_the_frame_in_8_bits() {
+    let scene = Scene::from_config(&SceneConfig::default()).unwrap();
+    let k = Intrinsics::report_default();
+    let cam = crate::scene::default_camera_pose();
+    let bytes = render_to_u8(&scene, k, &cam, None, 3).unwrap();
+    let mut r = Renderer::new(k, &scene).unwrap();
+    r.set_frame_index(3);
+    let mut f = Frame::new(&k);
+    r.render(&cam, None, &mut f).unwrap();
+    assert_eq!(bytes.len(), k.width * k.height);
+    assert_eq!(bytes, f.gray.to_u8());
+    // A textured floor: many gray levels, not a blank image.
+    let mut levels = [false; 256];
+    for &b in &bytes {
+        levels[b as usize] = true;
+    }
+    assert!(levels.iter().filter(|&&l| l).count() > 100);
+    // The frame index drives the sensor noise: with noise, another frame
+    // differs; without, frames are equal.
+    assert_eq!(bytes, render_to_u8(&scene, k, &cam, None, 4).unwrap());
+    let noisy = scene_with(|c| c.noise_sigma = 2.0);
+    assert_ne!(
+        render_to_u8(&noisy, k, &cam, None, 3).unwrap(),
+        render_to_u8(&noisy, k, &cam, None, 4).unwrap()
+    );
+}
