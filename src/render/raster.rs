@@ -1106,9 +1106,22 @@ fn shade_px(slot: &mut Slot, j: i32, xl: f32, yl: f32, sh: &Shading) -> f32 {
     let wz = 1.0 / (pq[0] + pq[1] * xl + pq[2] * yl).max(1e-6);
     let u = (pu[0] + pu[1] * xl + pu[2] * yl) * wz;
     let v = (pv[0] + pv[1] * xl + pv[2] * yl) * wz;
-    let s = (ps[0] + ps[1] * xl + ps[2] * yl) * wz;
+    // An edge pixel's centre may lie outside the triangle, where the
+    // perspective-correct shade is extrapolated; seen edge-on (q → 0 beyond
+    // the plane's horizon: a camera on or under the floor, inside an
+    // object) it blows up, to gray levels of −3·10⁷ (found by the property
+    // tests, issue 14). A shade is a gray level times a Lambert factor in
+    // [0, 1], so it is kept in [0, 255]; inside the triangle nothing changes.
+    #[allow(clippy::manual_clamp)]
+    let s = ((ps[0] + ps[1] * xl + ps[2] * yl) * wz)
+        .max(0.0)
+        .min(MAX_SHADE);
     s * (1.0 + slot.contrast * sh.textures[slot.tex as usize].sample(&lv, u, v))
 }
+
+/// The largest shade of a vertex: a gray level (0–255) times a Lambert
+/// factor (at most 1).
+const MAX_SHADE: f32 = 255.0;
 
 /// Shades the pixels `[i0, i1)` of row `j`, all wholly owned by `slot`'s
 /// triangle, [`LANES`] at a time, into `out` (the row's gray levels).

@@ -374,13 +374,26 @@ pub struct Levels {
     f: f32,
 }
 
-/// `(floor(x), x − floor(x))` without a libm call (|x| < 2³¹).
+/// `(floor(x), x − floor(x))` without a libm call. Like
+/// [`floor_frac_lane`], `x` is first clamped to ±4·10⁶ texels (a NaN
+/// becomes finite): a pixel centre just outside a triangle seen edge-on
+/// extrapolates its texture coordinates arbitrarily far (the camera on
+/// the floor plane looking along it), where the saturating `as i32` and the
+/// `− 1` below overflowed (a panic with overflow checks, a wrapped index
+/// without). Within the clamp the result is unchanged.
 #[inline(always)]
 fn floor_frac(x: f32) -> (i32, f32) {
+    // Not `clamp`: a NaN input must become a finite value here.
+    #[allow(clippy::manual_clamp)]
+    let x = x.max(-FLOOR_FRAC_LIMIT).min(FLOOR_FRAC_LIMIT);
     let i = x as i32;
     let i = i - ((x < i as f32) as i32);
     (i, x - i as f32)
 }
+
+/// Texel coordinates beyond ± this are clamped before the bilinear lookup
+/// (10 km of floor at the default texel size; exact below 2²²).
+const FLOOR_FRAC_LIMIT: f32 = 4.0e6;
 
 /// `(floor(x), x − floor(x))` by the round-to-nearest trick, branch-free
 /// and vectorisable: exact for |x| < 2²² texels (10 km of floor at the
@@ -391,7 +404,7 @@ fn floor_frac_lane(x: f32) -> (i32, f32) {
     const MAGIC: f32 = 12_582_912.0; // 1.5 · 2²³
                                      // Not `clamp`: a NaN input must become a finite value here.
     #[allow(clippy::manual_clamp)]
-    let x = x.max(-4.0e6).min(4.0e6);
+    let x = x.max(-FLOOR_FRAC_LIMIT).min(FLOOR_FRAC_LIMIT);
     let t = x + MAGIC;
     let r = (t.to_bits() as i32).wrapping_sub(0x4B40_0000);
     let i = r - ((t - MAGIC > x) as i32);
@@ -441,6 +454,49 @@ mod tests {
         // Same seed, same texture; different seed, different texture.
         assert_eq!(MipTexture::bake(64, 3, 5).texel(10, 10), t.texel(10, 10));
         assert_ne!(MipTexture::bake(64, 3, 6).texel(10, 10), t.texel(10, 10));
+    }
+
+    /// Regression (property tests, issue 14): the scalar lookup of an edge
+    /// pixel panicked on texture coordinates beyond ±2³¹ texels
+    /// (`attempt to subtract with overflow` in `floor_frac`), as extrapolated
+    /// by a camera on the floor plane looking along it.
+    #[test]
+    fn far_texture_coordinates_are_clamped_like_the_lanes() {
+        for x in [
+            -3.0e9f32,
+            3.0e9,
+            f32::MAX,
+            f32::MIN,
+            -2.2e9,
+            f32::NAN,
+            1e7,
+            -4.5e6,
+        ] {
+            let (i, f) = floor_frac(x);
+            assert!((0.0..1.0).contains(&f), "{x}: frac {f}");
+            assert_eq!((i, f), floor_frac_lane(x), "{x}");
+        }
+        for x in [-3.7f32, -0.0, 0.25, 1234.5, -3_999_999.5] {
+            assert_eq!(floor_frac(x), (x.floor() as i32, x - x.floor()), "{x}");
+        }
+        let t = MipTexture::bake(64, 3, 5);
+        let lv = t.levels(0.7);
+        let u = [
+            -3.0e9f32,
+            3.0e9,
+            f32::MAX,
+            f32::MIN,
+            f32::NAN,
+            1e7,
+            -4.5e6,
+            2.5,
+        ];
+        let lanes = t.sample_lanes(&lv, &u, &u);
+        for k in 0..LANES {
+            let a = t.sample(&lv, u[k], u[k]);
+            assert!(a.is_finite() && a.abs() <= 1.0 + 1e-6, "{}: {a}", u[k]);
+            assert_eq!(a.to_bits(), lanes[k].to_bits(), "{}", u[k]);
+        }
     }
 
     #[test]

@@ -3,6 +3,10 @@
 //! b764ede), byte for byte, with the SIMD kernels and with
 //! `DYNSERVO_SIMD=portable`; and the same JSON summary, value for value
 //! (tests/golden/NAME.json, the same run's `--json` less its recording path).
+//! `robot-accel`, `robot-detect-moving-box` and `robot-vel20-continuous`
+//! were rewritten when the renderer kept the extrapolated shade of edge
+//! pixels a gray level (issue 14's property tests found shades far out of
+//! range; a few pixels of these runs had one).
 
 use crate::common::tmpdir;
 use dynservo::run::{run_scenario, RunOptions};

@@ -226,7 +226,10 @@ fn render_and_estimate_commands() {
 /// Regression pins of every robot scenario's final angle. The values are
 /// the `final_angle_deg` of `dynservo run NAME --json` at commit b764ede
 /// (before the control-loop redesign; the redesign reproduces them to the
-/// last bit, see golden.rs). Physics, rendering and estimation are
+/// last bit, see golden.rs), except `robot-vel20-continuous` and
+/// `robot-accel`, re-pinned when the renderer kept the extrapolated shade
+/// of edge pixels a gray level (a few pixels of their runs were out of
+/// range; issue 14's property tests). Physics, rendering and estimation are
 /// deterministic, so the tolerance is relative (0.1% of the value): it
 /// absorbs last-digit differences between optimisation levels, not a change
 /// of behaviour.
@@ -238,7 +241,7 @@ fn robot_final_angles_are_pinned() {
         ("robot-vel22-discrete", 0.226_675_584_847_006_3, "converged"),
         (
             "robot-vel20-continuous",
-            0.175_456_515_297_439_72,
+            0.158_094_620_034_852_45,
             "converged",
         ),
         (
@@ -246,7 +249,7 @@ fn robot_final_angles_are_pinned() {
             0.589_039_917_396_793_3,
             "max_iterations",
         ),
-        ("robot-accel", 43.981_289_693_603_806, "fixation"),
+        ("robot-accel", 43.981_286_067_705_98, "fixation"),
         (
             "robot-vel22-moving-box",
             0.679_447_148_286_773_9,
