@@ -57,7 +57,7 @@ pub use derivatives::{compute_derivatives, DerivativeScratch, Derivatives};
 pub use foe::{foe_sign_count, FoeConfig, SignCountFoe, SignCounts, SignHistograms};
 pub use normal_flow::{normal_flow_arrows, normal_flow_px};
 pub use quadratic::{planar_parameters, quadratic_flow_at, quadratic_ls, MotionModel};
-pub use report::{estimate_files, EstimateReport};
+pub use report::{estimate_files, min_frame_side, EstimateReport};
 pub use robust::{RobustConfig, RobustEstimator, RobustMultiresolution};
 pub use smooth::{smooth_into, Smoother};
 pub use warp::{warp_affine_into, warp_quadratic_into};
@@ -435,11 +435,21 @@ impl Estimator {
                 condition: None,
             }),
             Fitted::Affine(fit) => {
+                // Per unit time: a tiny interval can overflow what was
+                // finite per frame. The robust method's weights then belong
+                // to no estimate (found by the property tests, issue 14).
                 let params = AffineParams(fit.params.0.map(|v| v / frame_interval));
-                if !params.is_finite() {
-                    return Err(Degeneracy::NonFinite {
-                        what: "affine parameters",
-                    });
+                let quadratic = fit.quadratic.map(|q| q.map(|v| v / frame_interval));
+                let what = if !params.is_finite() {
+                    Some("affine parameters")
+                } else if !quadratic.is_none_or(|q| q.iter().all(|v| v.is_finite())) {
+                    Some("quadratic parameters")
+                } else {
+                    None
+                };
+                if let Some(what) = what {
+                    self.have_weights = false;
+                    return Err(Degeneracy::NonFinite { what });
                 }
                 Ok(Estimate {
                     observation: Observation::Affine(AffineObservation {
@@ -448,7 +458,7 @@ impl Estimator {
                     }),
                     foe: foe.ok().map(|f| f.0),
                     affine: Some(params),
-                    quadratic: fit.quadratic.map(|q| q.map(|v| v / frame_interval)),
+                    quadratic,
                     pixels_used: fit.pixels_used,
                     condition: Some(fit.condition),
                 })
