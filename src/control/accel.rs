@@ -15,7 +15,7 @@
 //! `(A, B)`. The law can settle in *fixation* (`a1 = a4 = 0` with `A, B ≠ 0`,
 //! Appendix 2) and, pulled out of it, align the camera backwards (Fig. 8).
 
-use super::{Command, LawOutput};
+use super::{finite_output, Command, LawOutput};
 use crate::observation::{AffineObservation, Degeneracy, PanTilt};
 
 /// `L_a` of Eq. 17, row-major.
@@ -49,7 +49,7 @@ pub fn control(
     let e = [a1, a4];
     let minus_bdot = -lambda * e[0] - (l[0][0] * current.a + l[0][1] * current.b) - b[0];
     let adot = -lambda * e[1] - (l[1][0] * current.a + l[1][1] * current.b) - b[1];
-    Ok(LawOutput {
+    finite_output(LawOutput {
         command: Command::Acceleration(PanTilt::new(adot, -minus_bdot)),
         task: e,
     })

@@ -11,8 +11,16 @@
 //! and the law `(A, B) = −λ L⁻¹ (s − s*)` (Eq. 8) makes the task
 //! `e = s − s*` decay as `ė = −λ e`. `det L = 1 + x_f² + y_f² ≥ 1`, so `L` is
 //! always invertible.
+//!
+//! A far FOE (a nearly sideways translation, `W → 0`) is computed without
+//! loss: `L⁻¹ s = (y_f, −x_f)/det L` exactly, so the law is
+//! `(A, B) = −λ ((y_f, −x_f)/det L − L⁻¹ s*)`, whose terms are small,
+//! where the printed product `L⁻¹ (s − s*)` cancels terms of order `|s|`
+//! (a command of 10⁴ rad per unit time, all rounding error, for an FOE at
+//! 10²⁰) and overflows beyond `|s| ≈ 10¹⁵⁴` (NaN). Within
+//! [`PRINTED_FORM_LIMIT`] the printed form is used, bit for bit as before.
 
-use super::{Command, LawOutput};
+use super::{finite_output, Command, LawOutput};
 use crate::camera::FocalPoint;
 use crate::observation::{Degeneracy, FoeObservation, PanTilt};
 
@@ -24,16 +32,43 @@ pub fn interaction_matrix(f: FocalPoint) -> [[f64; 2]; 2] {
     ]
 }
 
-/// `L⁻¹` as printed under Eq. 8.
+/// Largest `|x_f|`, `|y_f|` for which the law uses the printed forms of
+/// `L⁻¹` and of Eq. 8 (their relative rounding error grows as `|s|² ε`:
+/// 10⁻¹⁰ here); beyond it, the rearranged forms of the module
+/// documentation.
+pub const PRINTED_FORM_LIMIT: f64 = 1e3;
+
+/// `L⁻¹` as printed under Eq. 8; for an FOE beyond [`PRINTED_FORM_LIMIT`],
+/// numerators and `det L` divided by the larger of `x_f²`, `y_f²` (the
+/// same matrix, without the overflow of `x_f²` beyond 10¹⁵⁴). Every entry
+/// lies in `[−1, 1]`.
 pub fn interaction_inverse(f: FocalPoint) -> [[f64; 2]; 2] {
-    let d = 1.0 + f.x * f.x + f.y * f.y;
+    let m = f.x.abs().max(f.y.abs());
+    if m <= PRINTED_FORM_LIMIT {
+        let d = 1.0 + f.x * f.x + f.y * f.y;
+        return [
+            [-f.x * f.y / d, (1.0 + f.x * f.x) / d],
+            [-(1.0 + f.y * f.y) / d, f.x * f.y / d],
+        ];
+    }
+    let (x, y, u2) = scaled(f, m);
+    let d = u2 + x * x + y * y;
     [
-        [-f.x * f.y / d, (1.0 + f.x * f.x) / d],
-        [-(1.0 + f.y * f.y) / d, f.x * f.y / d],
+        [-x * y / d, (u2 + x * x) / d],
+        [-(u2 + y * y) / d, x * y / d],
     ]
 }
 
-/// Eq. 8: `(A, B) = −λ L⁻¹ (x_f − x_f*, y_f − y_f*)`.
+/// `(x_f/m, y_f/m, 1/m²)` for `m = max(|x_f|, |y_f|) > 0`.
+fn scaled(f: FocalPoint, m: f64) -> (f64, f64, f64) {
+    let u = 1.0 / m;
+    (f.x / m, f.y / m, u * u)
+}
+
+/// Eq. 8: `(A, B) = −λ L⁻¹ (x_f − x_f*, y_f − y_f*)` (for an FOE beyond
+/// [`PRINTED_FORM_LIMIT`], `−λ ((y_f, −x_f)/det L − L⁻¹ s*)`, the same
+/// without cancellation). A command or task function that overflows is
+/// [`Degeneracy::NonFinite`].
 pub fn control(
     obs: &FoeObservation,
     target: FocalPoint,
@@ -45,9 +80,24 @@ pub fn control(
     }
     let e = [f.x - target.x, f.y - target.y];
     let li = interaction_inverse(f);
-    let a = -lambda * (li[0][0] * e[0] + li[0][1] * e[1]);
-    let b = -lambda * (li[1][0] * e[0] + li[1][1] * e[1]);
-    Ok(LawOutput {
+    let m = f.x.abs().max(f.y.abs());
+    let (a, b) = if m <= PRINTED_FORM_LIMIT {
+        (
+            -lambda * (li[0][0] * e[0] + li[0][1] * e[1]),
+            -lambda * (li[1][0] * e[0] + li[1][1] * e[1]),
+        )
+    } else {
+        // (y_f, −x_f)/det L with det L = m² (1/m² + x² + y²) in scaled terms.
+        let (x, y, u2) = scaled(f, m);
+        let d = u2 + x * x + y * y;
+        let g = [y / d / m, -x / d / m];
+        let t = [target.x, target.y];
+        (
+            -lambda * (g[0] - (li[0][0] * t[0] + li[0][1] * t[1])),
+            -lambda * (g[1] - (li[1][0] * t[0] + li[1][1] * t[1])),
+        )
+    };
+    finite_output(LawOutput {
         command: Command::Velocity(PanTilt::new(a, b)),
         task: e,
     })
@@ -139,6 +189,85 @@ mod tests {
         let l = interaction_matrix(f);
         assert!((l[0][0] * w.a + l[0][1] * w.b + 0.2 * 0.3).abs() < 1e-12);
         assert!((l[1][0] * w.a + l[1][1] * w.b + 0.2 * 0.2).abs() < 1e-12);
+    }
+
+    /// Regression (property tests, issue 14): an FOE far outside the image
+    /// (`W → 0`) gave a command of pure rounding error (the printed
+    /// product cancels terms of order `|s|`), then NaN once `x_f²`
+    /// overflowed; it is `−λ (y_f, −x_f)/det L` for `s* = 0`.
+    #[test]
+    fn far_foe_gives_the_exact_small_command() {
+        let lambda = 0.3;
+        for (x, y) in [(1e20, 1e20), (-3e5, 2e4), (1e200, -3e250), (f64::MAX, 1.0)] {
+            let obs = FoeObservation {
+                foe: FocalPoint::new(x, y),
+                outside: true,
+            };
+            let out = control(&obs, FocalPoint::default(), lambda).unwrap();
+            let Command::Velocity(w) = out.command else {
+                panic!("velocity law")
+            };
+            // det L = 1 + x² + y², evaluated without overflow.
+            let m = f64::max(x.abs(), y.abs());
+            let d = (1.0 / m).powi(2) + (x / m).powi(2) + (y / m).powi(2);
+            let (a, b) = (-lambda * (y / m) / d / m, lambda * (x / m) / d / m);
+            assert!(
+                (w.a - a).abs() <= 1e-12 * a.abs() && (w.b - b).abs() <= 1e-12 * b.abs(),
+                "FOE ({x}, {y}): {w:?}, expected ({a}, {b})"
+            );
+        }
+        // A target: the command stays −λ L⁻¹ (s − s*), finite.
+        let obs = FoeObservation {
+            foe: FocalPoint::new(1e200, 1e200),
+            outside: true,
+        };
+        let out = control(&obs, FocalPoint::new(0.1, -0.2), lambda).unwrap();
+        let Command::Velocity(w) = out.command else {
+            panic!("velocity law")
+        };
+        assert!(w.is_finite() && w.norm() < lambda * 0.3, "{w:?}");
+        // Through the trait, the case the property found: NaN before.
+        let p = crate::control::LawParams {
+            lambda,
+            target: FocalPoint::default(),
+        };
+        let r = <FoeLaw as crate::control::ControlLaw>::compute(
+            &p,
+            &crate::observation::Observation::Foe(obs),
+            PanTilt::ZERO,
+        );
+        assert!(matches!(r, Ok(o) if o.task == [1e200, 1e200]), "{r:?}");
+    }
+
+    #[test]
+    fn the_two_forms_agree_at_the_limit() {
+        let t = FocalPoint::new(0.05, -0.02);
+        let at = |x: f64| {
+            let obs = FoeObservation {
+                foe: FocalPoint::new(x, -0.6 * x),
+                outside: true,
+            };
+            match control(&obs, t, 0.2).unwrap().command {
+                Command::Velocity(w) => w,
+                Command::Acceleration(_) => panic!("velocity law"),
+            }
+        };
+        let (below, above) = (
+            at(PRINTED_FORM_LIMIT),
+            at(PRINTED_FORM_LIMIT * (1.0 + 1e-15)),
+        );
+        assert!(
+            (below.a - above.a).abs() <= 1e-9 * below.norm()
+                && (below.b - above.b).abs() <= 1e-9 * below.norm(),
+            "{below:?} vs {above:?}"
+        );
+        // The scaled inverse is still L's inverse.
+        let f = FocalPoint::new(3e4, -2e4);
+        let l = interaction_matrix(f);
+        let li = interaction_inverse(f);
+        let p = |i: usize, j: usize| l[i][0] * li[0][j] + l[i][1] * li[1][j];
+        assert!((p(0, 0) - 1.0).abs() < 1e-6 && (p(1, 1) - 1.0).abs() < 1e-6);
+        assert!(p(0, 1).abs() < 1e-6 && p(1, 0).abs() < 1e-6);
     }
 
     #[test]

@@ -72,8 +72,8 @@ pub trait ControlLaw {
     /// The observation the law needs.
     const NEEDS: ObservationKind;
     /// The command for one observation. `current` is the angular velocity
-    /// being applied now. A degenerate observation is an error value, never
-    /// a NaN command.
+    /// being applied now. A degenerate observation, or one whose command
+    /// overflows, is an error value, never a NaN or infinite command.
     fn compute(
         params: &LawParams,
         obs: &Observation,
@@ -270,16 +270,27 @@ impl Law {
     /// a NaN command.
     pub fn compute(&self, obs: &Observation, current: PanTilt) -> Result<LawOutput, Degeneracy> {
         // A law refuses an observation of the wrong kind itself (its
-        // `foe_of`/`affine_of` accessor).
-        let out = self.kind.compute(&self.params, obs, current)?;
-        let (Command::Velocity(w) | Command::Acceleration(w)) = out.command;
-        if !w.is_finite() || !out.task.iter().all(|v| v.is_finite()) {
-            return Err(Degeneracy::NonFinite {
-                what: "control command",
-            });
-        }
-        Ok(out)
+        // `foe_of`/`affine_of` accessor) and a non-finite result
+        // (`finite_output`).
+        self.kind.compute(&self.params, obs, current)
     }
+}
+
+/// A law's output, or [`Degeneracy::NonFinite`] when its command or task
+/// is not finite: finite but huge observations, gains or rotations
+/// overflow (or give ∞ − ∞) in the laws' products. Every law's `control`
+/// ends with it, so that [`ControlLaw::compute`], [`Law::compute`] and the
+/// laws' own functions never return NaN or ∞ (the property tests of issue
+/// 14 found an infinite `vel20` command through [`ControlLaw::compute`];
+/// only [`Law::compute`] checked).
+pub(crate) fn finite_output(out: LawOutput) -> Result<LawOutput, Degeneracy> {
+    let (Command::Velocity(w) | Command::Acceleration(w)) = out.command;
+    if !w.is_finite() || !out.task.iter().all(|v| v.is_finite()) {
+        return Err(Degeneracy::NonFinite {
+            what: "control command",
+        });
+    }
+    Ok(out)
 }
 
 /// The common form of Eqs. 20 and 22: `(A, B)ᵀ = ½ [[0, −τc], [τc, 0]] r`.
@@ -315,6 +326,83 @@ mod registry_tests {
             assert!(k.equation().starts_with("Eq. "), "{}", k.equation());
         }
         assert_eq!(LawKind::ALL.len(), 4);
+    }
+
+    /// Regression (property tests, issue 14): finite observations whose
+    /// command overflows gave ∞ or NaN through [`ControlLaw::compute`] and
+    /// the laws' functions (only [`Law::compute`] checked); now every entry
+    /// point refuses them as `non_finite`. The `vel20` case is the one the
+    /// property found (shrunk); the NaN cases of `vel22` and `accel` are
+    /// made by hand.
+    #[test]
+    fn overflowing_commands_are_refused_through_every_entry_point() {
+        use crate::observation::{AffineObservation, AffineParams};
+        let affine = |p: [f64; 6], w: PanTilt| {
+            Observation::Affine(AffineObservation {
+                params: AffineParams(p),
+                rotation_during: w,
+            })
+        };
+        let cases = [
+            // The property's shrunk case: A = ½ (1 + λτc) a4 = ∞.
+            (
+                LawKind::Vel20,
+                0.001,
+                affine([0.0, 0.0, 0.0, f64::MAX, 0.0, 0.0204], PanTilt::ZERO),
+                PanTilt::ZERO,
+            ),
+            // λ U_z − a1/τc = ∞ − ∞ (U_z = −a1 − B ≈ f64::MAX, τc = 10⁻³⁰⁰): NaN.
+            (
+                LawKind::Vel22,
+                2.0,
+                affine(
+                    [1e10, 1e300, 0.0, 0.0, 0.0, 1e300],
+                    PanTilt::new(0.0, -f64::MAX),
+                ),
+                PanTilt::ZERO,
+            ),
+            // 1/τc = (a2 + a6)/2 = ∞, times a1 = 0: NaN.
+            (
+                LawKind::Accel,
+                1.0,
+                affine([0.0, f64::MAX, 0.0, 0.0, 0.0, f64::MAX], PanTilt::ZERO),
+                PanTilt::ZERO,
+            ),
+        ];
+        for (kind, lambda, obs, current) in cases {
+            let p = LawParams {
+                lambda,
+                target: FocalPoint::default(),
+            };
+            let law = Law::new(&LawConfig {
+                name: kind,
+                lambda,
+                target: [0.0, 0.0],
+            })
+            .unwrap();
+            let Observation::Affine(a) = &obs else {
+                unreachable!()
+            };
+            let direct = match kind {
+                LawKind::Vel20 => vel20::control(a, lambda),
+                LawKind::Vel22 => vel22::control(a, lambda),
+                _ => accel::control(a, current, lambda),
+            };
+            for (via, r) in [
+                ("Law", law.compute(&obs, current)),
+                ("ControlLaw", kind.compute(&p, &obs, current)),
+                ("control", direct),
+            ] {
+                assert_eq!(
+                    r,
+                    Err(Degeneracy::NonFinite {
+                        what: "control command"
+                    }),
+                    "{} via {via}",
+                    kind.name()
+                );
+            }
+        }
     }
 
     #[test]

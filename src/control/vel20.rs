@@ -14,7 +14,7 @@
 //! itself with gain `½ (1 + λτc)`: the loop loses stability when `λτc > 1`
 //! (see `scenarios/vel20-deep-scene.toml` and docs/scenarios.md).
 
-use super::{checked_tau, half_tau_rotation, Command, LawOutput};
+use super::{checked_tau, finite_output, half_tau_rotation, Command, LawOutput};
 use crate::observation::{AffineObservation, Degeneracy};
 
 /// Eq. 20. Needs `1/τc > 0` (an approaching camera).
@@ -28,7 +28,7 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     let tau = checked_tau(p.inv_tau())?;
     let (a1, a4) = (p.a1(), p.a4());
     let r = [-lambda * a1 - a1 / tau, -lambda * a4 - a4 / tau];
-    Ok(LawOutput {
+    finite_output(LawOutput {
         command: Command::Velocity(half_tau_rotation(tau, r)),
         task: [a1, a4],
     })

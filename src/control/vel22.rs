@@ -13,7 +13,7 @@
 //!
 //! In discrete control (`A_obs = B_obs = 0`) it coincides with Eq. 20.
 
-use super::{checked_tau, half_tau_rotation, Command, LawOutput};
+use super::{checked_tau, finite_output, half_tau_rotation, Command, LawOutput};
 use crate::observation::{AffineObservation, Degeneracy};
 
 /// `(U_z, V_z)` from an affine observation (the relation under Eq. 22).
@@ -33,7 +33,7 @@ pub fn control(obs: &AffineObservation, lambda: f64) -> Result<LawOutput, Degene
     let tau = checked_tau(p.inv_tau())?;
     let [uz, vz] = translation_over_depth(obs);
     let r = [lambda * uz - p.a1() / tau, lambda * vz - p.a4() / tau];
-    Ok(LawOutput {
+    finite_output(LawOutput {
         command: Command::Velocity(half_tau_rotation(tau, r)),
         task: [uz, vz],
     })
