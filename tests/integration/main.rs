@@ -7,6 +7,7 @@ mod common;
 mod detection;
 mod golden;
 mod kinematic_paper;
+mod properties;
 mod recording;
 mod robot;
 mod validation;
