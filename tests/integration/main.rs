@@ -8,6 +8,7 @@ mod detection;
 mod figures;
 mod golden;
 mod kinematic_paper;
+mod properties;
 mod recording;
 mod robot;
 mod validation;
