@@ -4,8 +4,8 @@
 //! [`TestRunner`] over a strategy; the state that is expensive to build (the
 //! renderers, their scene) is built once per property, not per case.
 //!
-//! The seed is random per run (`PROPTEST_RNG_SEED` fixes it); nothing is
-//! persisted: a failure prints its shrunk input, which becomes an explicit
+//! The seed is fixed, so `cargo test` (and CI) is deterministic;
+//! `PROPTEST_RNG_SEED=N` explores another seed. Nothing is persisted: a failure prints its shrunk input, which becomes an explicit
 //! regression test (see the `regression_*` tests here and in `src/`).
 //! docs/RELIABILITY.md lists the properties, their ranges and their cost.
 
@@ -46,12 +46,19 @@ const LAW_CASES: u32 = 1024;
 /// The runner of every property: `cases` cases, no persistence file,
 /// shrinking bounded so that a failure is reported in seconds.
 fn runner(cases: u32) -> TestRunner {
+    let defaults = Config::default();
+    // Deterministic unless PROPTEST_RNG_SEED asks for another seed.
+    let rng_seed = match std::env::var_os("PROPTEST_RNG_SEED") {
+        Some(_) => defaults.rng_seed,
+        None => proptest::test_runner::RngSeed::Fixed(0x5eed_d15e_2026),
+    };
     TestRunner::new(Config {
         cases,
         failure_persistence: None,
         max_shrink_iters: 2048,
         max_shrink_time: 20_000,
-        ..Config::default()
+        rng_seed,
+        ..defaults
     })
 }
 
