@@ -319,6 +319,15 @@ mod registry_tests {
     use super::*;
 
     #[test]
+    fn task_norm_is_the_euclidean_norm_of_the_task() {
+        let out = LawOutput {
+            command: Command::Velocity(PanTilt { a: 0.0, b: 0.0 }),
+            task: [3.0, -4.0],
+        };
+        assert_eq!(out.task_norm(), 5.0);
+    }
+
+    #[test]
     fn serde_names_are_the_registered_names() {
         for k in LawKind::ALL {
             let v: LawKind = serde_json::from_value(serde_json::json!(k.name())).unwrap();
