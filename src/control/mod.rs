@@ -319,6 +319,19 @@ mod registry_tests {
     use super::*;
 
     #[test]
+    fn a_law_keeps_its_kind_and_gain() {
+        for &kind in LawKind::ALL {
+            let law = Law::new(&LawConfig {
+                name: kind,
+                lambda: 0.37,
+                target: [0.0, 0.0],
+            })
+            .unwrap();
+            assert_eq!((law.kind(), law.lambda()), (kind, 0.37));
+        }
+    }
+
+    #[test]
     fn task_norm_is_the_euclidean_norm_of_the_task() {
         let out = LawOutput {
             command: Command::Velocity(PanTilt { a: 0.0, b: 0.0 }),
