@@ -25,6 +25,7 @@ pub struct RunTable {
 
 /// The column name of a recording's entity path (`plots/angle/deg` →
 /// `angle_deg`); `None` for entities that are not plotted.
+#[cfg_attr(not(feature = "rerun"), allow(dead_code))]
 fn column_of_entity(path: &str) -> Option<String> {
     let rest = path.strip_prefix("plots/")?;
     let (group, leaf) = rest.split_once('/')?;
