@@ -15,6 +15,9 @@ pub mod cli;
 pub mod control;
 pub mod detect;
 pub mod error;
+/// Harnesses of the fuzz targets (`fuzz/`), shared with the replay test.
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod image;
 pub mod motion;
 pub mod observation;

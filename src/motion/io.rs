@@ -2,6 +2,11 @@
 //! to gray with Rec. 601 luma) and writing 8-bit gray PNG. The format is
 //! recognised by its magic bytes, not by the file name. 16-bit samples are
 //! scaled to 0–255.
+//!
+//! A frame may have at most [`MAX_PIXELS`] pixels: the size a header claims
+//! is checked before anything is allocated, so a small file that claims a
+//! huge image (a "decompression bomb", e.g. a PNG header of 60000 × 60000)
+//! is refused with an error instead of allocating gigabytes.
 
 use crate::image::GrayImage;
 use std::fmt;
@@ -34,6 +39,21 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
+/// The largest frame [`decode_gray`] accepts, in pixels: 2²⁴ = 16 777 216
+/// (4096 × 4096, 64 MiB of `f32` samples). A header claiming more is an
+/// error, found before any pixel buffer is allocated.
+pub const MAX_PIXELS: usize = 1 << 24;
+
+/// Refuses a claimed `w × h` above [`MAX_PIXELS`] (or overflowing `usize`).
+fn check_size(format: &str, w: usize, h: usize) -> Result<(), String> {
+    match w.checked_mul(h) {
+        Some(n) if n <= MAX_PIXELS => Ok(()),
+        _ => Err(format!(
+            "{format} image of {w}×{h} pixels is too large (at most {MAX_PIXELS} pixels)"
+        )),
+    }
+}
+
 /// Reads a PNG, PGM (P2/P5) or PPM (P3/P6) file as a gray image.
 pub fn read_gray(path: &Path) -> Result<GrayImage, InputError> {
     let bytes =
@@ -61,6 +81,8 @@ fn decode_png(bytes: &[u8]) -> Result<GrayImage, String> {
     let mut dec = png::Decoder::new(std::io::Cursor::new(bytes));
     dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = dec.read_info().map_err(|e| format!("invalid PNG: {e}"))?;
+    let header = reader.info();
+    check_size("PNG", header.width as usize, header.height as usize)?;
     let size = reader.output_buffer_size().ok_or("PNG too large")?;
     let mut buf = vec![0u8; size];
     let info = reader
@@ -134,6 +156,7 @@ fn decode_pnm(bytes: &[u8]) -> Result<GrayImage, String> {
     if w == 0 || h == 0 || !(1..=65535).contains(&maxval) {
         return Err(format!("invalid PNM size {w}×{h} or maxval {maxval}"));
     }
+    check_size("PNM", w, h)?;
     let colour = matches!(t[0].as_str(), "P3" | "P6");
     let ch = if colour { 3 } else { 1 };
     let n = w
@@ -254,5 +277,13 @@ mod tests {
             .unwrap_err()
             .contains("invalid PNG"));
         assert!(decode_gray(b"P2 0 3 255\n").is_err());
+        // Headers claiming more than MAX_PIXELS are refused before any
+        // allocation; at the limit the raster is merely missing.
+        for big in [&b"P5 60000 60000 255\n"[..], b"P2 4097 4096 255\n"] {
+            let e = decode_gray(big).unwrap_err();
+            assert!(e.contains("too large") && e.contains("16777216"), "{e}");
+        }
+        let e = decode_gray(b"P5 4096 4096 255\n").unwrap_err();
+        assert!(e.contains("truncated"), "{e}");
     }
 }

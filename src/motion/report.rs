@@ -93,8 +93,20 @@ pub fn read_pair(
 ) -> Result<(GrayImage, GrayImage), InputError> {
     let f0 = read_gray(p0)?;
     let f1 = read_gray(p1)?;
+    check_frames((p0, &f0), (p1, &f1), cfg)?;
+    Ok((f0, f1))
+}
+
+/// The checks [`read_pair`] makes on two decoded frames (read from `p0`,
+/// `p1`, named in the errors): each at least [`min_frame_side`] pixels on
+/// each side, and both of the same size.
+pub fn check_frames(
+    (p0, f0): (&Path, &GrayImage),
+    (p1, f1): (&Path, &GrayImage),
+    cfg: &EstimatorConfig,
+) -> Result<(), InputError> {
     let min = min_frame_side(cfg);
-    for (p, f) in [(p0, &f0), (p1, &f1)] {
+    for (p, f) in [(p0, f0), (p1, f1)] {
         if f.width < min || f.height < min {
             return Err(InputError::new(
                 p,
@@ -118,7 +130,7 @@ pub fn read_pair(
             ),
         ));
     }
-    Ok((f0, f1))
+    Ok(())
 }
 
 /// Reads two frames (PNG/PGM/PPM, gray or colour) and estimates with the

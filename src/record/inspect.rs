@@ -202,7 +202,8 @@ fn check_magic(path: &Path, head: &[u8]) -> Result<bool, InspectError> {
 
 /// Decodes a `.rrd` file. A missing or unreadable file, an empty one, one
 /// that is not a recording, and a recording cut short or corrupt are each a
-/// distinct [`InspectError`]; the last two carry what could be read.
+/// distinct [`InspectError`]; the last two carry what could be read. The
+/// stream itself is decoded as by [`read_bytes`].
 pub fn read(path: &Path) -> Result<Inspection, InspectError> {
     let io = |e: std::io::Error| InspectError::Io {
         path: path.to_path_buf(),
@@ -216,30 +217,47 @@ pub fn read(path: &Path) -> Result<Inspection, InspectError> {
             message: "is a directory".into(),
         });
     }
-    let file_len = meta.len();
+    let mut head = [0u8; 4];
+    let n = file.read(&mut head).map_err(io)?;
+    file.seek(SeekFrom::Start(0)).map_err(io)?;
+    decode(BufReader::new(file), &head[..n], meta.len(), path)
+}
+
+/// Decodes a recording held in memory; `name` stands for the file in the
+/// errors. Tells the same cases apart as [`read`] (which decodes through
+/// the same code), except that bytes in memory cannot fail to be read.
+pub fn read_bytes(bytes: &[u8], name: &str) -> Result<Inspection, InspectError> {
+    let head = &bytes[..bytes.len().min(4)];
+    decode(bytes, head, bytes.len() as u64, Path::new(name))
+}
+
+/// Decodes the recording `reader` (`head`: its first bytes, at most 4;
+/// `file_len`: its size in bytes), named `path` in the errors.
+fn decode<R: std::io::BufRead>(
+    reader: R,
+    head: &[u8],
+    file_len: u64,
+    path: &Path,
+) -> Result<Inspection, InspectError> {
     if file_len == 0 {
         return Err(InspectError::Empty {
             path: path.to_path_buf(),
         });
     }
-    let mut head = [0u8; 4];
-    let n = file.read(&mut head).map_err(io)?;
     let truncated = |partial: Inspection, bytes_decoded: u64| InspectError::Truncated {
         path: path.to_path_buf(),
         partial: Box::new(partial),
         bytes_decoded,
         file_len,
     };
-    if !check_magic(path, &head[..n])? {
+    if !check_magic(path, head)? {
         return Err(truncated(Inspection::default(), 0));
     }
-    file.seek(SeekFrom::Start(0)).map_err(io)?;
-    let mut decoder = Decoder::<LogMsg>::decode_eager(BufReader::new(file)).map_err(|e| {
-        InspectError::NotRrd {
+    let mut decoder =
+        Decoder::<LogMsg>::decode_eager(reader).map_err(|e| InspectError::NotRrd {
             path: path.to_path_buf(),
             reason: e.to_string(),
-        }
-    })?;
+        })?;
     let scalar = rerun::Scalars::descriptor_scalars().component;
     let iteration = TimelineName::from("iteration");
     let mut out = Inspection::default();
@@ -376,6 +394,13 @@ mod tests {
         let bytes = std::fs::read(&full_path).unwrap();
         let full = read(&full_path).unwrap();
         assert_eq!(full.iterations, 100);
+        // The same bytes in memory read the same.
+        assert_eq!(read_bytes(&bytes, "mem.rrd").unwrap(), full);
+        let e = read_bytes(&bytes[..bytes.len() / 2], "mem.rrd").unwrap_err();
+        assert!(matches!(e, InspectError::Truncated { .. }), "{e:?}");
+        assert!(e.to_string().starts_with("mem.rrd: truncated"), "{e}");
+        let e = read_bytes(b"", "mem.rrd").unwrap_err();
+        assert!(matches!(e, InspectError::Empty { .. }), "{e:?}");
         let p = d.join("cut.rrd");
         let cut_read = |cut: usize| {
             std::fs::write(&p, &bytes[..cut]).unwrap();

@@ -11,10 +11,15 @@ use super::visuals::{link_visuals, LinkVisuals};
 use glam::DVec3;
 use rapier3d_urdf::urdf_rs;
 use std::collections::{HashMap, HashSet};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// The embedded AFMA6 model (`assets/afma6.urdf`).
 pub const AFMA6_URDF: &str = include_str!("../../assets/afma6.urdf");
+
+/// The largest URDF file [`RobotModel::load`] reads, bytes (16 MiB; the
+/// AFMA6's is 11 kB).
+pub const MAX_URDF_BYTES: u64 = 16 << 20;
 
 /// A parsed and validated robot description.
 #[derive(Debug, Clone)]
@@ -61,10 +66,25 @@ impl RobotModel {
         }
         let path = base_dir.join(&cfg.urdf);
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(&path).map_err(|e| RobotError::Io {
+        let io = |message: String| RobotError::Io {
             file: file.clone(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let meta = std::fs::metadata(&path).map_err(|e| io(e.to_string()))?;
+        // Not a device or a FIFO (`/dev/zero` would be read forever,
+        // `/dev/stdin` would block), and not larger than any URDF.
+        if !meta.is_file() {
+            return Err(io("not a regular file".into()));
+        }
+        let mut text = String::new();
+        std::fs::File::open(&path)
+            .and_then(|f| f.take(MAX_URDF_BYTES + 1).read_to_string(&mut text))
+            .map_err(|e| io(e.to_string()))?;
+        if text.len() as u64 > MAX_URDF_BYTES {
+            return Err(io(format!(
+                "larger than {MAX_URDF_BYTES} bytes, too large for a URDF"
+            )));
+        }
         let dir = path
             .parent()
             .map(Path::to_path_buf)
@@ -457,6 +477,18 @@ pub(crate) mod tests {
             matches!(&e, RobotError::Io { file, .. } if file.ends_with("exist.urdf")),
             "{e}"
         );
+        // A device is not read (`/dev/zero` never ends), nor is a directory.
+        for (dev, base) in [("/dev/zero", "/"), ("src", env!("CARGO_MANIFEST_DIR"))] {
+            let cfg = RobotConfig {
+                urdf: dev.into(),
+                ..Default::default()
+            };
+            let e = RobotModel::load(&cfg, Path::new(base)).unwrap_err();
+            assert!(
+                matches!(&e, RobotError::Io { message, .. } if message.contains("regular file")),
+                "{e}"
+            );
+        }
     }
 
     #[test]

@@ -5,6 +5,7 @@ mod alloc;
 mod cli_errors;
 mod common;
 mod detection;
+mod fuzz_replay;
 mod golden;
 mod kinematic_paper;
 mod recording;
