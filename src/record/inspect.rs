@@ -6,10 +6,13 @@
 use re_log_encoding::Decoder;
 use rerun::external::re_log_types::{LogMsg, TimelineName};
 use rerun::log::Chunk;
+use std::cell::Cell;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
+use std::sync::Once;
 
 /// What a recording holds.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -228,13 +231,217 @@ pub fn read(path: &Path) -> Result<Inspection, InspectError> {
 /// the same code), except that bytes in memory cannot fail to be read.
 pub fn read_bytes(bytes: &[u8], name: &str) -> Result<Inspection, InspectError> {
     let head = &bytes[..bytes.len().min(4)];
-    decode(bytes, head, bytes.len() as u64, Path::new(name))
+    decode(
+        std::io::Cursor::new(bytes),
+        head,
+        bytes.len() as u64,
+        Path::new(name),
+    )
+}
+
+/// Runs `f`, turning a panic inside it into `Err` with the panic's message,
+/// printed nowhere. rerun's decoder, and the arrow IPC reader under it,
+/// panic on some malformed messages (e.g. a buffer whose offset lies past
+/// the end of its body, found by fuzzing: `tests/fuzz_regressions/rrd/`),
+/// where a bad file must be a [`InspectError::Corrupt`] instead.
+fn without_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    thread_local! {
+        static QUIET: Cell<bool> = const { Cell::new(false) };
+    }
+    static HOOK: Once = Once::new();
+    // One hook, installed once in front of the one in place, that keeps
+    // quiet about the panics caught here and passes on every other.
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    let was = QUIET.with(|q| q.replace(true));
+    let r = std::panic::catch_unwind(AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(was));
+    r.map_err(|payload| {
+        let text = payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "no message".into());
+        format!("the decoder failed on a malformed message ({text})")
+    })
+}
+
+/// The offset of the first message header that claims more bytes than the
+/// whole file has, if any. rerun's decoder allocates the length a message
+/// header claims before it reads the message, so one such header (e.g. a
+/// length of 0x6000000000000076 bytes, found by fuzzing:
+/// `tests/fuzz_regressions/rrd/`) would make it allocate exabytes and
+/// abort. This walks the stream's framing as the decoder does (stream
+/// header, message headers and payloads, the footer after an end message,
+/// concatenated streams), along the path where every message decodes; past
+/// the first one that does not, the decoder has stopped anyway.
+fn first_oversized_message<R: Read + Seek>(
+    r: &mut R,
+    file_len: u64,
+) -> std::io::Result<Option<u64>> {
+    use re_log_encoding::{Decodable, MessageHeader, MessageKind, StreamFooter, StreamHeader};
+    let mut read_at = |pos: u64, n: usize| -> std::io::Result<Option<Vec<u8>>> {
+        if file_len.saturating_sub(pos) < n as u64 {
+            return Ok(None);
+        }
+        r.seek(SeekFrom::Start(pos))?;
+        let mut buf = vec![0; n];
+        r.read_exact(&mut buf)?;
+        Ok(Some(buf))
+    };
+    let mut pos = 0u64;
+    'streams: loop {
+        let Some(h) = read_at(pos, StreamHeader::ENCODED_SIZE_BYTES)? else {
+            return Ok(None);
+        };
+        if StreamHeader::from_rrd_bytes(&h)
+            .and_then(StreamHeader::to_version_and_options)
+            .is_err()
+        {
+            return Ok(None);
+        }
+        pos += StreamHeader::ENCODED_SIZE_BYTES as u64;
+        loop {
+            let Some(m) = read_at(pos, MessageHeader::ENCODED_SIZE_BYTES)? else {
+                return Ok(None);
+            };
+            // Not a message header: the decoder looks for a stream header
+            // at the same place (streams may be concatenated).
+            let Ok(header) = MessageHeader::from_rrd_bytes(&m) else {
+                continue 'streams;
+            };
+            if header.len > file_len {
+                return Ok(Some(pos));
+            }
+            // No overflow: `pos` and `header.len` are at most `file_len`.
+            pos += MessageHeader::ENCODED_SIZE_BYTES as u64 + header.len;
+            if header.kind == MessageKind::End {
+                let Some(f) = read_at(pos, StreamFooter::ENCODED_SIZE_BYTES)? else {
+                    return Ok(None);
+                };
+                if StreamFooter::from_rrd_bytes(&f).is_err() {
+                    return Ok(None);
+                }
+                pos += StreamFooter::ENCODED_SIZE_BYTES as u64;
+                continue 'streams;
+            }
+        }
+    }
+}
+
+/// The first transport-level message of `reader` (read up to `len` bytes)
+/// that claims more memory than it can fill: its offset and what it
+/// claims. rerun's decoder sizes buffers from the lengths a message claims
+/// before it reads them: the uncompressed size of an LZ4 payload, and in
+/// the Arrow IPC stream inside it the lengths of each message's metadata
+/// and body (up to 2 GiB each, filled with zeros first; found by fuzzing,
+/// `tests/fuzz_regressions/rrd/`). A payload is checked here, where its
+/// protobuf has been read (at most the file's size) and nothing else.
+fn first_oversized_payload<R: std::io::BufRead>(reader: R) -> Option<(u64, String)> {
+    use re_protos::log_msg::v1alpha1::log_msg::Msg;
+    let mut it = re_log_encoding::DecoderTransport::decode_lazy(reader);
+    loop {
+        let start = it.num_bytes_processed();
+        let msg = match without_panic(|| it.next()) {
+            Ok(Some(Ok(m))) => m,
+            // The decoder stops here too.
+            _ => return None,
+        };
+        if let Msg::ArrowMsg(a) = msg {
+            if let Err(reason) = check_arrow_payload(&a) {
+                return Some((start, reason));
+            }
+        }
+    }
+}
+
+/// Checks that the sizes an Arrow message's payload claims fit in it (see
+/// [`first_oversized_payload`]); other faults are left to the decoder.
+fn check_arrow_payload(a: &re_protos::log_msg::v1alpha1::ArrowMsg) -> Result<(), String> {
+    use re_protos::common::v1alpha1::Compression;
+    let payload: &[u8] = &a.payload;
+    let decompressed;
+    let ipc = if a.compression() == Compression::Lz4 {
+        // An LZ4 block expands at most 255-fold.
+        let bound = payload.len().saturating_mul(255).saturating_add(16);
+        let n = usize::try_from(a.uncompressed_size).unwrap_or(usize::MAX);
+        if n > bound {
+            return Err(format!(
+                "an LZ4 payload of {} bytes claims {} bytes uncompressed",
+                payload.len(),
+                a.uncompressed_size
+            ));
+        }
+        let mut buf = vec![0; n];
+        if re_log_encoding::external::lz4_flex::block::decompress_into(payload, &mut buf).is_err() {
+            return Ok(());
+        }
+        decompressed = buf;
+        decompressed.as_slice()
+    } else {
+        payload
+    };
+    check_ipc_lengths(ipc)
+}
+
+/// Walks an Arrow IPC stream as arrow's `StreamReader` reads it
+/// (`[0xFFFFFFFF] length metadata body`, until a zero length or the end)
+/// and refuses a metadata or body length past the end of the stream.
+fn check_ipc_lengths(ipc: &[u8]) -> Result<(), String> {
+    let mut rest = ipc;
+    let too_long = |what: &str, n: i64, left: usize| {
+        Err(format!(
+            "an Arrow IPC message claims {n} bytes of {what}, {left} are left"
+        ))
+    };
+    loop {
+        let Some((word, after)) = rest.split_first_chunk::<4>() else {
+            return Ok(());
+        };
+        rest = after;
+        let mut len = *word;
+        if len == [0xff; 4] {
+            let Some((word, after)) = rest.split_first_chunk::<4>() else {
+                return Ok(());
+            };
+            rest = after;
+            len = *word;
+        }
+        // Zero ends the stream; arrow refuses a negative length itself.
+        let Ok(meta_len) = usize::try_from(i32::from_le_bytes(len)) else {
+            return Ok(());
+        };
+        if meta_len == 0 {
+            return Ok(());
+        }
+        if meta_len > rest.len() {
+            return too_long("metadata", meta_len as i64, rest.len());
+        }
+        let (meta, after) = rest.split_at(meta_len);
+        let Ok(message) = rerun::external::arrow::ipc::root_as_message(meta) else {
+            return Ok(());
+        };
+        let body = message.bodyLength();
+        match usize::try_from(body) {
+            Ok(b) if b <= after.len() => rest = &after[b..],
+            _ => return too_long("body", body, after.len()),
+        }
+    }
 }
 
 /// Decodes the recording `reader` (`head`: its first bytes, at most 4;
-/// `file_len`: its size in bytes), named `path` in the errors.
-fn decode<R: std::io::BufRead>(
-    reader: R,
+/// `file_len`: its size in bytes), named `path` in the errors. Neither a
+/// panic of rerun's decoder ([`without_panic`]) nor a message claiming more
+/// bytes than the file has ([`first_oversized_message`]) or than its
+/// payload has ([`first_oversized_payload`]) gets through.
+fn decode<R: std::io::BufRead + Seek>(
+    mut reader: R,
     head: &[u8],
     file_len: u64,
     path: &Path,
@@ -253,13 +460,30 @@ fn decode<R: std::io::BufRead>(
     if !check_magic(path, head)? {
         return Err(truncated(Inspection::default(), 0));
     }
-    let mut decoder =
-        Decoder::<LogMsg>::decode_eager(reader).map_err(|e| InspectError::NotRrd {
+    let io = |e: std::io::Error| InspectError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    // The decoder reads up to the first message claiming more bytes than
+    // the file has: what follows reads as a truncated recording.
+    let mut readable = first_oversized_message(&mut reader, file_len)
+        .map_err(io)?
+        .unwrap_or(file_len);
+    // Nor past the first message whose payload claims more than it has:
+    // what comes before it is read, and the file is corrupt.
+    reader.seek(SeekFrom::Start(0)).map_err(io)?;
+    let oversized = first_oversized_payload((&mut reader).take(readable));
+    if let Some((at, _)) = &oversized {
+        readable = *at;
+    }
+    reader.seek(SeekFrom::Start(0)).map_err(io)?;
+    let reader = reader.take(readable);
+    let mut decoder = without_panic(|| Decoder::<LogMsg>::decode_eager(reader))
+        .and_then(|d| d.map_err(|e| e.to_string()))
+        .map_err(|reason| InspectError::NotRrd {
             path: path.to_path_buf(),
-            reason: e.to_string(),
+            reason,
         })?;
-    let scalar = rerun::Scalars::descriptor_scalars().component;
-    let iteration = TimelineName::from("iteration");
     let mut out = Inspection::default();
     let corrupt = |mut partial: Inspection, reason: String| {
         partial.finish();
@@ -269,44 +493,21 @@ fn decode<R: std::io::BufRead>(
             reason,
         }
     };
-    for msg in decoder.by_ref() {
-        let msg = match msg {
-            Ok(m) => m,
-            Err(e) => return Err(corrupt(out, e.to_string())),
+    loop {
+        let msg = match without_panic(|| decoder.next()) {
+            Ok(None) => break,
+            Ok(Some(Ok(m))) => m,
+            Ok(Some(Err(e))) => return Err(corrupt(out, e.to_string())),
+            Err(reason) => return Err(corrupt(out, reason)),
         };
         out.messages += 1;
-        let LogMsg::ArrowMsg(store, arrow) = msg else {
-            continue;
-        };
-        if !store.is_recording() {
-            continue;
+        match without_panic(|| add_message(&mut out, msg)) {
+            Ok(Ok(())) => {}
+            Ok(Err(reason)) | Err(reason) => return Err(corrupt(out, reason)),
         }
-        let chunk = match Chunk::from_arrow_msg(&arrow) {
-            Ok(c) => c,
-            Err(e) => return Err(corrupt(out, format!("bad chunk: {e}"))),
-        };
-        let entity = chunk.entity_path().to_string();
-        let entity = entity.trim_start_matches('/').to_string();
-        if entity.starts_with("__") {
-            continue;
-        }
-        out.entities.insert(entity.clone());
-        if chunk.is_static() {
-            continue;
-        }
-        let times: Vec<i64> = chunk
-            .iter_component_indices(iteration, scalar)
-            .map(|(t, _)| t.as_i64())
-            .collect();
-        let values: Vec<f64> = chunk
-            .iter_slices::<f64>(scalar)
-            .map(|s| s.first().copied().unwrap_or(f64::NAN))
-            .collect();
-        if times.is_empty() {
-            continue;
-        }
-        let s = out.series.entry(entity).or_default();
-        s.extend(times.into_iter().zip(values));
+    }
+    if let Some((_, reason)) = oversized {
+        return Err(corrupt(out, reason));
     }
     out.finish();
     // The decoder stops silently at the end of the input: bytes left over
@@ -314,11 +515,47 @@ fn decode<R: std::io::BufRead>(
     // by the encoder when the recording is closed) was cut at a message
     // boundary.
     let decoded = decoder.num_bytes_processed();
-    let has_footer = decoder.rrd_manifests().is_ok_and(|m| !m.is_empty());
+    let has_footer =
+        without_panic(|| decoder.rrd_manifests().is_ok_and(|m| !m.is_empty())).unwrap_or(false);
     if decoded < file_len || !has_footer {
         return Err(truncated(out, decoded));
     }
     Ok(out)
+}
+
+/// Adds what one decoded message holds to `out`: the entity of a recording
+/// chunk and its scalar series on the `iteration` timeline.
+fn add_message(out: &mut Inspection, msg: LogMsg) -> Result<(), String> {
+    let LogMsg::ArrowMsg(store, arrow) = msg else {
+        return Ok(());
+    };
+    if !store.is_recording() {
+        return Ok(());
+    }
+    let chunk = Chunk::from_arrow_msg(&arrow).map_err(|e| format!("bad chunk: {e}"))?;
+    let entity = chunk.entity_path().to_string();
+    let entity = entity.trim_start_matches('/').to_string();
+    if entity.starts_with("__") {
+        return Ok(());
+    }
+    out.entities.insert(entity.clone());
+    if chunk.is_static() {
+        return Ok(());
+    }
+    let scalar = rerun::Scalars::descriptor_scalars().component;
+    let times: Vec<i64> = chunk
+        .iter_component_indices(TimelineName::from("iteration"), scalar)
+        .map(|(t, _)| t.as_i64())
+        .collect();
+    let values: Vec<f64> = chunk
+        .iter_slices::<f64>(scalar)
+        .map(|s| s.first().copied().unwrap_or(f64::NAN))
+        .collect();
+    if !times.is_empty() {
+        let s = out.series.entry(entity).or_default();
+        s.extend(times.into_iter().zip(values));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

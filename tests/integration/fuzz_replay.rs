@@ -122,4 +122,12 @@ fn decompression_bombs_are_refused_before_allocating() {
 #[test]
 fn rrd_inputs_replay() {
     assert!(replay("rrd", fuzzing::rrd) > 0);
+    // Each finding is a bad recording, told as such; the seed recording
+    // reads whole.
+    for p in files("tests/fuzz_regressions/rrd") {
+        let e = fuzzing::rrd(&std::fs::read(&p).unwrap()).unwrap_err();
+        assert!(e.to_string().starts_with("fuzz.rrd: "), "{}: {e}", p.display());
+    }
+    let seed = std::fs::read("fuzz/seeds/rrd/tiny-vel22.rrd").unwrap();
+    assert_eq!(fuzzing::rrd(&seed).unwrap().iterations, 2);
 }
