@@ -126,7 +126,11 @@ fn rrd_inputs_replay() {
     // reads whole.
     for p in files("tests/fuzz_regressions/rrd") {
         let e = fuzzing::rrd(&std::fs::read(&p).unwrap()).unwrap_err();
-        assert!(e.to_string().starts_with("fuzz.rrd: "), "{}: {e}", p.display());
+        assert!(
+            e.to_string().starts_with("fuzz.rrd: "),
+            "{}: {e}",
+            p.display()
+        );
     }
     let seed = std::fs::read("fuzz/seeds/rrd/tiny-vel22.rrd").unwrap();
     assert_eq!(fuzzing::rrd(&seed).unwrap().iterations, 2);
