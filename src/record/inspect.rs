@@ -335,7 +335,7 @@ fn first_oversized_message<R: Read + Seek>(
     }
 }
 
-/// The first transport-level message of `reader` (read up to `len` bytes)
+/// The first transport-level message of `reader`
 /// that claims more memory than it can fill: its offset and what it
 /// claims. rerun's decoder sizes buffers from the lengths a message claims
 /// before it reads them: the uncompressed size of an LZ4 payload, and in
