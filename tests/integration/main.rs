@@ -6,6 +6,7 @@ mod cli_errors;
 mod common;
 mod detection;
 mod figures;
+mod fuzz_replay;
 mod golden;
 mod kinematic_paper;
 mod properties;
