@@ -774,6 +774,27 @@ mod tests {
     }
 
     #[test]
+    fn an_empty_region_of_interest_accumulates_nothing() {
+        let cam = Intrinsics::new(41, 31, 60.0, 55.0, 20.0, 16.0).unwrap();
+        let d = exact(&cam, [0.01, 0.003, -0.002, -0.008, 0.001, 0.004]);
+        let mut xs = Vec::new();
+        column_positions(&d, &cam, &mut xs);
+        // Empty (or inverted) in one direction only, and in both.
+        for (i0, i1, j0, j1) in [
+            (30, 10, 0, 30),
+            (0, 40, 20, 5),
+            (7, 7, 3, 3),
+            (50, 60, 0, 30),
+        ] {
+            let roi = Roi { i0, i1, j0, j1 };
+            let mo = accumulate(&d, &cam, 1.0, roi, &xs, &UnitWeights);
+            assert_eq!(mo, Moments::default(), "{roi:?}");
+        }
+        let full = accumulate(&d, &cam, 1.0, Roi::full(&d), &xs, &UnitWeights);
+        assert_ne!(full, Moments::default());
+    }
+
+    #[test]
     fn exact_constraints_are_recovered() {
         let cam = Intrinsics::new(41, 31, 60.0, 55.0, 20.0, 16.0).unwrap();
         let a = [0.01, 0.003, -0.002, -0.008, 0.001, 0.004];
