@@ -74,13 +74,7 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             what,
             title,
         } => {
-            let s =
-                crate::plot::plot_file(&input, &out, what, title.as_deref()).map_err(
-                    |e| match e {
-                        crate::plot::PlotError::Input(e) => RunError::Input(e),
-                        crate::plot::PlotError::Output(m) => RunError::Failed(m),
-                    },
-                )?;
+            let s = crate::plot::plot_file(&input, &out, what, title.as_deref())?;
             println!(
                 "figure: {} ({}×{} px, {} panels, {} points)",
                 s.out, s.size.0, s.size.1, s.panels, s.points

@@ -17,7 +17,7 @@ pub use draw::{render_png, Canvas};
 pub use figure::{Figure, Panel, Trace};
 pub use table::RunTable;
 
-use crate::scenario::InputError;
+use crate::run::RunError;
 use std::path::Path;
 
 /// What `dynservo plot` wrote.
@@ -33,41 +33,17 @@ pub struct PlotSummary {
     pub points: usize,
 }
 
-/// Why a figure could not be made.
-#[derive(Debug)]
-pub enum PlotError {
-    /// The input cannot be read or lacks the series the figure needs
-    /// (exit status 2).
-    Input(InputError),
-    /// Drawing or writing the PNG failed (exit status 1).
-    Output(String),
-}
-
-impl std::fmt::Display for PlotError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            PlotError::Input(e) => e.fmt(f),
-            PlotError::Output(m) => f.write_str(m),
-        }
-    }
-}
-
-impl std::error::Error for PlotError {}
-
-impl From<InputError> for PlotError {
-    fn from(e: InputError) -> Self {
-        PlotError::Input(e)
-    }
-}
-
 /// Reads `input` (`.csv` or `.rrd`), lays out `figure` and writes it to
-/// `out` as PNG. The title is `title`, or the input's file stem.
+/// `out` as PNG. The title is `title`, or the input's file stem. An input
+/// that cannot be read or lacks the series is `RunError::Input` (exit
+/// status 2, no file written); a figure that cannot be drawn or written is
+/// `RunError::Failed`.
 pub fn plot_file(
     input: &Path,
     out: &Path,
     figure: Figure,
     title: Option<&str>,
-) -> Result<PlotSummary, PlotError> {
+) -> Result<PlotSummary, RunError> {
     let table = RunTable::read(input)?;
     let stem = input
         .file_stem()
@@ -80,12 +56,12 @@ pub fn plot_file(
         &format!("{} — {}", title.unwrap_or(&stem), figure.caption()),
         canvas,
     )
-    .map_err(PlotError::Output)?;
+    .map_err(RunError::Failed)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
-            .map_err(|e| PlotError::Output(format!("{}: {e}", dir.display())))?;
+            .map_err(|e| RunError::Failed(format!("{}: {e}", dir.display())))?;
     }
-    std::fs::write(out, png).map_err(|e| PlotError::Output(format!("{}: {e}", out.display())))?;
+    std::fs::write(out, png).map_err(|e| RunError::Failed(format!("{}: {e}", out.display())))?;
     Ok(PlotSummary {
         out: out.display().to_string(),
         size: (canvas.width, canvas.height),

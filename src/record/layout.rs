@@ -367,7 +367,6 @@ pub(crate) fn send(
             .log_serialized_batches(path, false, batches)
             .map_err(|e| e.to_string())?;
     }
-    props_rec.flush_blocking().map_err(|e| e.to_string())?;
     msgs.extend(
         props_storage
             .take()

@@ -452,8 +452,8 @@ impl Recorder {
             message: m,
         };
         if self.memory.is_some() {
+            // The file's blueprint, from the data (`take` below flushes).
             self.send_blueprint();
-            self.rec.flush_blocking().map_err(|e| err(e.to_string()))?;
         }
         let messages = match &self.memory {
             Some(storage) => Some(storage.take()),
