@@ -81,10 +81,11 @@ pub fn urdf(data: &[u8]) -> Option<UrdfOutcome> {
     match &model {
         Ok(m) => {
             assert_eq!(m.visuals.len(), m.robot.links.len());
-            let q = [0.0; 6];
+            let q = vec![0.0; m.chain.dof()];
             let _ = m.chain.forward(&q);
             let _ = m.chain.jacobian(&q);
             let _ = m.check_within_limits(&q);
+            let _ = m.start_pose(None);
         }
         Err(e) => assert!(!e.to_string().is_empty()),
     }

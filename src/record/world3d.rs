@@ -56,12 +56,13 @@ impl Recorder {
         for link in links {
             for (i, v) in link.visuals.iter().enumerate() {
                 let path = format!("world/robot/{}/visual_{i}", link.name);
-                let color = v.rgba.map_or([160, 160, 170, 255], |c| {
-                    c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
-                });
                 self.log_static(path.as_str(), &transform(&v.origin));
                 match v.shape.tessellate() {
                     Ok(m) => {
+                        // The URDF material first, then the file's own (MTL) colour.
+                        let color = v.rgba.or(m.rgba).map_or([160, 160, 170, 255], |c| {
+                            c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
+                        });
                         let mesh = rerun::Mesh3D::new(m.positions)
                             .with_triangle_indices(m.triangles)
                             .with_vertex_normals(m.normals)

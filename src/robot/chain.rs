@@ -10,7 +10,7 @@
 
 use crate::camera::Pose;
 use glam::{DQuat, DVec3, EulerRot};
-use nalgebra::Matrix6;
+use nalgebra::Matrix6xX;
 
 /// Kind of a joint on the chain.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,14 +44,22 @@ pub struct ChainJoint {
     pub velocity: f64,
 }
 
-/// The joints from the root link to the camera link, in order, with the six
-/// actuated ones marked.
+/// The joints from the root link to the camera link, in order, with the
+/// actuated ones marked, plus where the root stands in the world and where
+/// the optical frame sits on the camera link.
+///
+/// `world_from_optical(q) = base · Πⱼ origin_j · motion_j(q_j) · mount`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chain {
-    /// All joints root → camera (fixed ones included).
+    /// All joints root → camera link (fixed ones included).
     pub joints: Vec<ChainJoint>,
-    /// Indices into `joints` of the six actuated joints, root first.
-    pub actuated: [usize; 6],
+    /// Indices into `joints` of the actuated joints, root first (N ≥ 6).
+    pub actuated: Vec<usize>,
+    /// `world_from_root`: where the URDF root stands (`[robot] base_xyz`,
+    /// `base_rpy_deg`).
+    pub base: Pose,
+    /// `camera_link_from_optical`: the camera mount (`[robot] camera_mount`).
+    pub mount: Pose,
 }
 
 /// Composition `a · b` of two rigid transforms.
@@ -95,47 +103,101 @@ impl ChainJoint {
 }
 
 impl Chain {
-    /// Joint limits of the six actuated joints, `(lower, upper)`.
-    pub fn limits(&self) -> [(f64, f64); 6] {
+    /// Number of actuated joints N.
+    pub fn dof(&self) -> usize {
+        self.actuated.len()
+    }
+
+    /// Joint limits of the actuated joints, `(lower, upper)`, chain order.
+    pub fn limits(&self) -> Vec<(f64, f64)> {
         self.actuated
-            .map(|i| (self.joints[i].lower, self.joints[i].upper))
+            .iter()
+            .map(|&i| (self.joints[i].lower, self.joints[i].upper))
+            .collect()
     }
 
-    /// Names of the six actuated joints.
-    pub fn actuated_names(&self) -> [String; 6] {
-        self.actuated.map(|i| self.joints[i].name.clone())
+    /// Names of the actuated joints, chain order.
+    pub fn actuated_names(&self) -> Vec<String> {
+        self.actuated
+            .iter()
+            .map(|&i| self.joints[i].name.clone())
+            .collect()
     }
 
-    /// Actuated joint `k` (0..6).
+    /// Names of all joints root → camera link, fixed ones marked, for messages.
+    pub fn describe(&self) -> String {
+        self.joints
+            .iter()
+            .map(|j| match j.kind {
+                JointKind::Fixed => format!("{} (fixed)", j.name),
+                JointKind::Prismatic => format!("{} (prismatic)", j.name),
+                JointKind::Revolute => format!("{} (revolute)", j.name),
+            })
+            .collect::<Vec<_>>()
+            .join(" → ")
+    }
+
+    /// Actuated joint `k` (0..N).
     pub fn actuated_joint(&self, k: usize) -> &ChainJoint {
         &self.joints[self.actuated[k]]
     }
 
-    /// `root_from_camera` (= `world_from_camera`, the root being the world)
-    /// at joint positions `q`.
-    pub fn forward(&self, q: &[f64; 6]) -> Pose {
-        let mut pose = Pose::IDENTITY;
+    /// `world_from_optical` at joint positions `q` (N entries, chain order;
+    /// missing entries count as 0).
+    pub fn forward(&self, q: &[f64]) -> Pose {
+        self.forward_with(|k| q.get(k).copied().unwrap_or(0.0))
+    }
+
+    /// As [`Self::forward`] with actuated joint `k`'s position given by
+    /// `q(k)` (no allocation).
+    pub fn forward_with(&self, q: impl Fn(usize) -> f64) -> Pose {
+        self.mounted(&self.link_pose_with(&q))
+    }
+
+    /// `world_from_optical` from `world_from_camera_link` (exactly the link
+    /// pose when the mount is the identity).
+    pub fn mounted(&self, link: &Pose) -> Pose {
+        if self.mount == Pose::IDENTITY {
+            *link
+        } else {
+            pose_mul(link, &self.mount)
+        }
+    }
+
+    /// `world_from_camera_link` (the URDF link frame, without the mount).
+    pub fn link_pose_with(&self, q: impl Fn(usize) -> f64) -> Pose {
+        let mut pose = self.base;
         let mut k = 0;
         for j in &self.joints {
             let qj = if j.kind == JointKind::Fixed {
                 0.0
             } else {
                 k += 1;
-                q[k - 1]
+                q(k - 1)
             };
             pose = pose_mul(&pose, &j.transform(qj));
         }
         pose
     }
 
-    /// The camera Jacobian at `q`: rows 0..3 the linear velocity of the
-    /// camera origin in the world frame, rows 3..6 the angular velocity in the
-    /// camera frame; column `k` is actuated joint `k`. Geometric (exact
-    /// derivative), not finite differences.
-    pub fn jacobian(&self, q: &[f64; 6]) -> Matrix6<f64> {
-        let cam = self.forward(q);
-        let mut jac = Matrix6::zeros();
-        let mut pose = Pose::IDENTITY;
+    /// The camera Jacobian at `q` (6 × N): rows 0..3 the linear velocity of
+    /// the optical frame's origin in the world frame, rows 3..6 the angular
+    /// velocity in the optical (camera) frame; column `k` is actuated joint
+    /// `k`. Geometric (exact derivative), not finite differences.
+    pub fn jacobian(&self, q: &[f64]) -> Matrix6xX<f64> {
+        let mut jac = Matrix6xX::zeros(self.dof());
+        self.jacobian_into(q, &mut jac);
+        jac
+    }
+
+    /// As [`Self::jacobian`] into `jac` (resized to 6 × N when needed).
+    pub fn jacobian_into(&self, q: &[f64], jac: &mut Matrix6xX<f64>) {
+        if jac.ncols() != self.dof() {
+            *jac = Matrix6xX::zeros(self.dof());
+        }
+        let qk = |k: usize| q.get(k).copied().unwrap_or(0.0);
+        let cam = self.forward_with(qk);
+        let mut pose = self.base;
         let mut k = 0;
         for j in &self.joints {
             if j.kind == JointKind::Fixed {
@@ -154,10 +216,9 @@ impl Chain {
                 jac[(r, k)] = v[r];
                 jac[(r + 3, k)] = w_cam[r];
             }
-            pose = pose_mul(&pose, &j.transform(q[k]));
+            pose = pose_mul(&pose, &j.transform(qk(k)));
             k += 1;
         }
-        jac
     }
 }
 
@@ -186,7 +247,9 @@ mod tests {
                 j("e", JointKind::Revolute, [0.0, 0.0, 0.2], [0.0, 1.0, 0.0]),
                 j("g", JointKind::Revolute, [0.05, 0.0, 0.0], [1.0, 0.0, 0.0]),
             ],
-            actuated: [0, 1, 3, 4, 5, 6],
+            actuated: vec![0, 1, 3, 4, 5, 6],
+            base: pose_from_xyz_rpy([0.3, -0.2, 0.1], [0.2, 0.1, -0.4]),
+            mount: pose_from_xyz_rpy([0.01, 0.02, 0.05], [3.0, 0.1, 1.2]),
         }
     }
 

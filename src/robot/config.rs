@@ -3,9 +3,39 @@
 
 use crate::error::{finite, positive, FieldError};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// The value of `urdf` that selects the embedded `assets/afma6.urdf`.
 pub const BUILTIN_AFMA6: &str = "builtin:afma6";
+
+/// Where the optical frame (z forward, x right, y down) sits on the camera
+/// link: `camera_link_from_optical`, as a URDF `<origin>` would place it.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraMount {
+    /// Translation in the camera link's frame, m.
+    pub xyz: [f64; 3],
+    /// Fixed-axis roll, pitch, yaw in degrees (URDF `rpy`, here in degrees).
+    pub rpy_deg: [f64; 3],
+}
+
+impl CameraMount {
+    /// Checks that every number is finite.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        for (i, v) in self.xyz.iter().enumerate() {
+            finite(&format!("camera_mount.xyz[{i}]"), *v)?;
+        }
+        for (i, v) in self.rpy_deg.iter().enumerate() {
+            finite(&format!("camera_mount.rpy_deg[{i}]"), *v)?;
+        }
+        Ok(())
+    }
+
+    /// The mount as a pose (`camera_link_from_optical`).
+    pub fn pose(&self) -> crate::camera::Pose {
+        super::chain::pose_from_xyz_rpy(self.xyz, self.rpy_deg.map(f64::to_radians))
+    }
+}
 
 /// How joint velocities are carried out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -30,10 +60,24 @@ pub struct RobotConfig {
     /// Name of the link whose frame is the camera's optical frame (z forward,
     /// x right, y down). Default `"camera"`.
     pub camera_link: String,
-    /// Start joint positions, in chain order from the root (metres for
-    /// prismatic joints, radians for revolute joints). Default: camera about
-    /// 0.99 m above the floor, looking 31.5° below the horizontal along +x.
-    pub q_start: [f64; 6],
+    /// Start joint positions, one per actuated joint on the chain root →
+    /// camera link, in chain order (metres for prismatic joints, radians for
+    /// revolute joints). Default: the built-in robot's start pose (AFMA6:
+    /// camera about 0.99 m above the floor, looking 31.5° below the
+    /// horizontal along +x), or the middle of each joint's range for a file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q_start: Option<Vec<f64>>,
+    /// Positions at which joints **off** the camera chain (grippers,
+    /// fingers) are held, by joint name; unnamed ones are held at 0.
+    pub hold: BTreeMap<String, f64>,
+    /// Where the URDF root stands in the world, m (default the origin).
+    pub base_xyz: [f64; 3],
+    /// Orientation of the URDF root in the world: fixed-axis roll, pitch,
+    /// yaw, degrees (default 0).
+    pub base_rpy_deg: [f64; 3],
+    /// Where the optical frame sits on `camera_link` (default identity: the
+    /// link frame is the optical frame).
+    pub camera_mount: CameraMount,
     /// `"motor"` (default) or `"kinematic"`.
     pub drive: Drive,
     /// Physics time step in seconds (default 1/120 s: the motors below are
@@ -41,11 +85,24 @@ pub struct RobotConfig {
     /// this step; at 1/100 s they lag a new command by one whole step, a
     /// mean error of 10% over the first 0.1 s period, the tested limit).
     pub physics_dt: f64,
-    /// Motor position gain, 1/s² (acceleration-based; default 32400, i.e. a
-    /// 180 rad/s natural frequency).
-    pub motor_kp: f64,
-    /// Motor velocity gain, 1/s (default 360: critical damping with `motor_kp`).
-    pub motor_kd: f64,
+    /// Motor position gain, 1/s² (acceleration-based), for every actuated
+    /// joint. Default: derived from the arm's structure. A Cartesian arm
+    /// (three or more prismatic joints carry the translation, as on the
+    /// AFMA6) has nearly decoupled joints: 32400 (a 180 rad/s natural
+    /// frequency). An articulated arm (revolute joints carry the
+    /// translation: Panda, iiwa, UR, ...) couples every joint's inertia to
+    /// the others', and rapier's per-joint motors then let the camera
+    /// rotate by several 10⁻² rad/s while it should only translate: 130000
+    /// (360 rad/s) with 2 solver iterations brings that below 4·10⁻³ rad/s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor_kp: Option<f64>,
+    /// Motor velocity gain, 1/s. Default: critical damping with the
+    /// position gain, `2 √kp`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor_kd: Option<f64>,
+    /// Gain of the joint-limit avoidance term projected on the null space
+    /// of the camera task (N > 6 joints only), rad/s at a limit (default 0.5).
+    pub null_space_gain: f64,
     /// Largest damping λ of the damped least-squares inverse, reached at a
     /// singularity (default 0.05).
     pub pinv_damping: f64,
@@ -59,11 +116,13 @@ pub struct RobotConfig {
     pub settle_time: f64,
     /// Friction coefficient of the floor (default 0.8).
     pub floor_friction: f64,
-    /// rapier solver iterations per physics step (default 1: the arm is a
-    /// reduced-coordinate multibody, and one iteration already holds the
-    /// motor tracking and the pulled box within their tested tolerances;
-    /// each extra iteration costs about 40 % more time).
-    pub solver_iterations: usize,
+    /// rapier solver iterations per physics step. Default: derived from
+    /// the arm (see `motor_kp`): 1 for a Cartesian arm (the AFMA6: one
+    /// iteration holds the motor tracking and the pulled box within their
+    /// tested tolerances; each extra iteration costs about 40 % more time),
+    /// 2 for an articulated one, whose coupled joints need a second pass.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver_iterations: Option<usize>,
     /// Whether the arm's links get their URDF collision shapes (default
     /// false: nothing in the experiment touches the arm, the camera's height
     /// above the floor is watched instead, and contacts cost ~25 % per step).
@@ -75,17 +134,22 @@ impl Default for RobotConfig {
         Self {
             urdf: BUILTIN_AFMA6.to_string(),
             camera_link: "camera".to_string(),
-            q_start: [-0.3, 0.0, 0.0, 0.0, 0.55, 0.0],
+            q_start: None,
+            hold: BTreeMap::new(),
+            base_xyz: [0.0; 3],
+            base_rpy_deg: [0.0; 3],
+            camera_mount: CameraMount::default(),
             drive: Drive::Motor,
             physics_dt: 1.0 / 120.0,
-            motor_kp: 32400.0,
-            motor_kd: 360.0,
+            motor_kp: None,
+            motor_kd: None,
+            null_space_gain: 0.5,
             pinv_damping: 0.05,
             pinv_threshold: 0.05,
             gravity: true,
             settle_time: 0.5,
             floor_friction: 0.8,
-            solver_iterations: 1,
+            solver_iterations: None,
             arm_collisions: false,
         }
     }
@@ -101,21 +165,32 @@ impl RobotConfig {
                 "must name a URDF file or `builtin:afma6`",
             ));
         }
-        if self.urdf.starts_with("builtin:") && self.urdf != BUILTIN_AFMA6 {
+        if self.urdf.starts_with("builtin:") && super::builtin::find(&self.urdf).is_none() {
             return Err(FieldError::new(
                 "urdf",
                 format!(
-                    "unknown built-in robot `{}` (known: `{BUILTIN_AFMA6}`)",
-                    self.urdf
+                    "unknown built-in robot `{}` (known: {})",
+                    self.urdf,
+                    super::builtin::names().join(", ")
                 ),
             ));
         }
         if self.camera_link.trim().is_empty() {
             return Err(FieldError::new("camera_link", "must not be empty"));
         }
-        for (i, q) in self.q_start.iter().enumerate() {
+        for (i, q) in self.q_start.iter().flatten().enumerate() {
             finite(&format!("q_start[{i}]"), *q)?;
         }
+        for (name, v) in &self.hold {
+            finite(&format!("hold.{name}"), *v)?;
+        }
+        for (i, v) in self.base_xyz.iter().enumerate() {
+            finite(&format!("base_xyz[{i}]"), *v)?;
+        }
+        for (i, v) in self.base_rpy_deg.iter().enumerate() {
+            finite(&format!("base_rpy_deg[{i}]"), *v)?;
+        }
+        self.camera_mount.validate()?;
         positive("physics_dt", self.physics_dt)?;
         if self.physics_dt > 0.05 {
             return Err(FieldError::new(
@@ -123,8 +198,19 @@ impl RobotConfig {
                 format!("must be at most 0.05 s (got {})", self.physics_dt),
             ));
         }
-        positive("motor_kp", self.motor_kp)?;
-        positive("motor_kd", self.motor_kd)?;
+        if let Some(kp) = self.motor_kp {
+            positive("motor_kp", kp)?;
+        }
+        if let Some(kd) = self.motor_kd {
+            positive("motor_kd", kd)?;
+        }
+        finite("null_space_gain", self.null_space_gain)?;
+        if !(0.0..=10.0).contains(&self.null_space_gain) {
+            return Err(FieldError::new(
+                "null_space_gain",
+                "must be in [0, 10] rad/s",
+            ));
+        }
         finite("pinv_damping", self.pinv_damping)?;
         if self.pinv_damping < 0.0 {
             return Err(FieldError::new("pinv_damping", "must be >= 0"));
@@ -134,7 +220,10 @@ impl RobotConfig {
         if !(0.0..=10.0).contains(&self.settle_time) {
             return Err(FieldError::new("settle_time", "must be in [0, 10] s"));
         }
-        if !(1..=32).contains(&self.solver_iterations) {
+        if self
+            .solver_iterations
+            .is_some_and(|n| !(1..=32).contains(&n))
+        {
             return Err(FieldError::new("solver_iterations", "must be in 1..=32"));
         }
         finite("floor_friction", self.floor_friction)?;
@@ -142,6 +231,11 @@ impl RobotConfig {
             return Err(FieldError::new("floor_friction", "must be >= 0"));
         }
         Ok(())
+    }
+
+    /// `world_from_root`, from `base_xyz` and `base_rpy_deg`.
+    pub fn base_pose(&self) -> crate::camera::Pose {
+        super::chain::pose_from_xyz_rpy(self.base_xyz, self.base_rpy_deg.map(f64::to_radians))
     }
 }
 
@@ -173,7 +267,7 @@ mod tests {
         };
         assert_eq!(c.validate().unwrap_err().field, "physics_dt");
         c = RobotConfig {
-            q_start: [0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0],
+            q_start: Some(vec![0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]),
             ..Default::default()
         };
         assert_eq!(c.validate().unwrap_err().field, "q_start[2]");
@@ -187,5 +281,17 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(c.validate().unwrap_err().field, "pinv_damping");
+        c = RobotConfig {
+            camera_mount: CameraMount {
+                xyz: [0.0, f64::INFINITY, 0.0],
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        assert_eq!(c.validate().unwrap_err().field, "camera_mount.xyz[1]");
+        let c: RobotConfig =
+            toml::from_str("hold = { finger = 0.02 }\nbase_xyz = [1, 2, 3]").unwrap();
+        assert_eq!(c.hold["finger"], 0.02);
+        assert_eq!(c.base_pose().translation.to_array(), [1.0, 2.0, 3.0]);
     }
 }

@@ -45,26 +45,50 @@ pub enum RobotError {
         /// The links the file has.
         available: Vec<String>,
     },
-    /// The URDF does not have exactly six actuated joints.
-    ActuatedJoints {
-        /// The file.
-        file: String,
-        /// The actuated (non-fixed) joints found.
-        found: Vec<String>,
-    },
-    /// An actuated joint does not move the camera link (it is not between the
-    /// root and the camera).
-    CameraNotOnChain {
+    /// The chain root → camera link has fewer than six actuated joints.
+    TooFewJoints {
         /// The file.
         file: String,
         /// The camera link.
         camera_link: String,
-        /// The actuated joints that are not ancestors of the camera link.
+        /// The chain found, joint by joint (see [`super::Chain::describe`]).
+        chain: String,
+        /// Its number of actuated joints.
+        found: usize,
+    },
+    /// The chain's Jacobian never has rank 6: it cannot produce the
+    /// translation plus pan and tilt the laws command.
+    CannotSteer {
+        /// The file.
+        file: String,
+        /// The chain found.
+        chain: String,
+        /// The largest smallest-singular-value seen over sampled poses.
+        sigma_min: f64,
+    },
+    /// `q_start` does not have one entry per actuated joint of the chain.
+    StartLength {
+        /// Entries given.
+        found: usize,
+        /// The actuated joints of the chain, in order.
         joints: Vec<String>,
+    },
+    /// A `hold` entry is unusable (names no joint, a joint on the chain, a
+    /// fixed joint, or a value outside its limits).
+    Hold {
+        /// The joint named.
+        joint: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The start pose is at a singularity of the camera Jacobian.
+    SingularStart {
+        /// Smallest singular value there.
+        sigma_min: f64,
     },
     /// A start joint position is outside its joint's limits.
     StartOutsideLimits {
-        /// Index in `q_start` (0..6).
+        /// Index in `q_start` (0..N).
         index: usize,
         /// The joint's name.
         joint: String,
@@ -90,6 +114,12 @@ impl RobotError {
                 format!("q_start[{index}]"),
                 self.to_string(),
             )),
+            RobotError::StartLength { .. } | RobotError::SingularStart { .. } => {
+                Some(FieldError::new("q_start", self.to_string()))
+            }
+            RobotError::Hold { joint, .. } => {
+                Some(FieldError::new(format!("hold.{joint}"), self.to_string()))
+            }
             _ => None,
         }
     }
@@ -111,17 +141,28 @@ impl fmt::Display for RobotError {
                 "{file}: no link named `{camera_link}` (the camera link); links are: {}",
                 available.join(", ")
             ),
-            RobotError::ActuatedJoints { file, found } => write!(
+            RobotError::TooFewJoints { file, camera_link, chain, found } => write!(
                 f,
-                "{file}: the robot must have exactly 6 actuated joints, found {} ({})",
-                found.len(),
-                found.join(", ")
+                "{file}: the chain from the root to `{camera_link}` has {found} actuated joint(s), \
+                 at least 6 are needed (translation plus pan and tilt): {chain}"
             ),
-            RobotError::CameraNotOnChain { file, camera_link, joints } => write!(
+            RobotError::CannotSteer { file, chain, sigma_min } => write!(
                 f,
-                "{file}: camera link `{camera_link}` is not moved by actuated joint(s) {} \
-                 (the camera must be a descendant of all six actuated joints)",
+                "{file}: the chain cannot produce an arbitrary camera twist (translation plus pan \
+                 and tilt) anywhere in its joint ranges (largest smallest singular value of its \
+                 Jacobian {sigma_min:.2e}): {chain}"
+            ),
+            RobotError::StartLength { found, joints } => write!(
+                f,
+                "q_start has {found} entries, the chain has {} actuated joints: {}",
+                joints.len(),
                 joints.join(", ")
+            ),
+            RobotError::Hold { joint, message } => write!(f, "hold.{joint}: {message}"),
+            RobotError::SingularStart { sigma_min } => write!(
+                f,
+                "q_start is at a singularity of the camera Jacobian (smallest singular value \
+                 {sigma_min:.2e}): move a joint away from it"
             ),
             RobotError::StartOutsideLimits { index, joint, value, lower, upper } => write!(
                 f,

@@ -1,7 +1,10 @@
-//! The robot of the report's real experiment (§6.2): a six-DOF Cartesian arm
-//! (the AFMA6 of `assets/afma6.urdf`, or any six-DOF URDF) simulated in rapier3d
-//! as a multibody with a fixed root, carrying the camera on its wrist.
+//! The robot of the report's real experiment (§6.2): a serial arm with N ≥ 6
+//! actuated joints between its root and the camera (the AFMA6 gantry of
+//! `assets/afma6.urdf`, the Franka Panda and KUKA iiwa of `assets/robots/`,
+//! or any URDF) simulated in rapier3d as a multibody with a fixed root,
+//! carrying the camera on its wrist.
 //!
+//! - `builtin`: the robots embedded in the binary (`builtin:NAME`).
 //! - `config`: the scenario section `[robot]` ([`RobotConfig`]).
 //! - `error`: typed loading errors ([`RobotError`]).
 //! - `model`: URDF parsing, validation and the actuated chain ([`RobotModel`]).
@@ -11,8 +14,8 @@
 //!   without ROS.
 //! - `visual_mesh`: those visuals as solid triangle meshes ([`VisualMesh`]):
 //!   primitives tessellated, STL/COLLADA/OBJ files read.
-//! - `dls`: damped least-squares inverse of the camera Jacobian and the
-//!   joint-limit scaling.
+//! - `dls`: damped least-squares inverse of the camera Jacobian, the
+//!   null-space joint-limit avoidance (N > 6) and the joint-limit scaling.
 //! - `world`: [`RobotWorld`], the rapier world (arm, floor, gravity) driven by
 //!   camera twists.
 //! - `props`: floor clutter and the box pulled by a cord (§6.3).
@@ -22,6 +25,7 @@
 //! fixed in the world) and the angular velocity in the **camera** frame (the
 //! law's rotation, Eqs. 8, 20, 22, about the camera x and y axes).
 
+pub(crate) mod builtin;
 pub(crate) mod chain;
 pub(crate) mod config;
 pub(crate) mod dls;
@@ -32,10 +36,12 @@ pub(crate) mod visual_mesh;
 pub(crate) mod visuals;
 pub(crate) mod world;
 
-pub use chain::{Chain, ChainJoint, JointKind};
-pub use config::{Drive, RobotConfig};
+pub use builtin::{BuiltinRobot, BUILTINS};
+pub use chain::{pose_from_xyz_rpy, Chain, ChainJoint, JointKind};
+pub use config::{CameraMount, Drive, RobotConfig};
+pub use dls::{damped_inverse, limit_avoidance, DampedInverse};
 pub use error::RobotError;
-pub use model::RobotModel;
+pub use model::{HeldJoint, RobotModel};
 pub use visual_mesh::VisualMesh;
 pub use visuals::{LinkVisuals, VisualGeom, VisualShape};
 pub use world::{CameraTwist, RobotWorld, StepReport};

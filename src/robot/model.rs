@@ -1,21 +1,35 @@
-//! Loading a URDF: reading the file (or the embedded AFMA6), parsing it with
-//! urdf-rs, and checking everything the world relies on — a single tree, the
-//! camera link present, exactly six actuated joints, all of them between the
-//! root and the camera. The result, [`RobotModel`], holds the parsed robot,
-//! its f64 [`Chain`] and its visuals. Works for any six-DOF URDF, not only ours.
+//! Loading a URDF: reading the file (or an embedded robot, [`super::builtin`]),
+//! parsing it with urdf-rs, and checking everything the world relies on — a
+//! single tree, the camera link present, at least six actuated joints on the
+//! path from the root to the camera link, a chain that can steer the camera.
+//! The result, [`RobotModel`], holds the parsed robot, its f64 [`Chain`]
+//! (with the base pose and the camera mount), the joints off the chain that
+//! are held still, and the visuals. Works for any serial arm.
 
 use super::chain::{pose_from_xyz_rpy, Chain, ChainJoint, JointKind};
-use super::config::{RobotConfig, BUILTIN_AFMA6};
+use super::config::RobotConfig;
 use super::error::RobotError;
 use super::visuals::{link_visuals, LinkVisuals};
+use crate::camera::Pose;
 use glam::DVec3;
 use rapier3d_urdf::urdf_rs;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// The embedded AFMA6 model (`assets/afma6.urdf`).
-pub const AFMA6_URDF: &str = include_str!("../../assets/afma6.urdf");
+/// A joint off the camera chain (a gripper finger), held at a position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldJoint {
+    /// The URDF joint name.
+    pub name: String,
+    /// Its kind (prismatic or revolute).
+    pub kind: JointKind,
+    /// The position it is held at (`[robot] hold`, default 0 clamped into
+    /// its limits).
+    pub value: f64,
+    /// Index of its child link in `robot.links`.
+    pub child_link: usize,
+}
 
 /// The largest URDF file [`RobotModel::load`] reads, bytes (16 MiB; the
 /// AFMA6's is 11 kB).
@@ -36,6 +50,10 @@ pub struct RobotModel {
     pub camera_link: usize,
     /// Index of the root link in `robot.links`.
     pub root_link: usize,
+    /// Actuated joints off the chain, held still.
+    pub held: Vec<HeldJoint>,
+    /// The start pose used when the scenario gives no `q_start`.
+    pub default_q_start: Vec<f64>,
     /// Visuals of every link, in the order of `robot.links`.
     pub visuals: Vec<LinkVisuals>,
     /// Problems found while loading that do not stop the run (a visual mesh
@@ -60,9 +78,30 @@ fn xml_position(message: &str) -> (Option<u32>, Option<u32>) {
 impl RobotModel {
     /// Loads the URDF named by `cfg.urdf` (relative paths from `base_dir`,
     /// the scenario file's directory) with `cfg.camera_link` as the camera.
+    /// Base pose, camera mount and held joints come from `cfg` and are
+    /// checked here; `q_start` is checked by [`Self::start_pose`].
     pub fn load(cfg: &RobotConfig, base_dir: &Path) -> Result<Self, RobotError> {
-        if cfg.urdf == BUILTIN_AFMA6 {
-            return Self::parse(AFMA6_URDF, BUILTIN_AFMA6, base_dir, &cfg.camera_link);
+        let mut model = Self::load_urdf(cfg, base_dir)?;
+        model.place(cfg)?;
+        Ok(model)
+    }
+
+    /// Applies the `[robot]` placement to a parsed model: base pose, camera
+    /// mount, held joint values (checked: each names an actuated joint off
+    /// the chain, inside its limits).
+    pub fn place(&mut self, cfg: &RobotConfig) -> Result<(), RobotError> {
+        self.chain.base = cfg.base_pose();
+        self.chain.mount = cfg.camera_mount.pose();
+        self.set_holds(&cfg.hold)
+    }
+
+    fn load_urdf(cfg: &RobotConfig, base_dir: &Path) -> Result<Self, RobotError> {
+        if let Some(b) = super::builtin::find(&cfg.urdf) {
+            let mut m = Self::parse(b.urdf, b.name, Path::new(b.name), &cfg.camera_link)?;
+            if b.q_start.len() == m.chain.dof() {
+                m.default_q_start = b.q_start.to_vec();
+            }
+            return Ok(m);
         }
         let path = base_dir.join(&cfg.urdf);
         let file = path.display().to_string();
@@ -164,14 +203,13 @@ impl RobotModel {
         }
         let root_link = link_index[roots[0]];
 
-        // Actuated joints.
-        let mut actuated = Vec::new();
+        // Supported joint types everywhere in the tree.
         for j in &robot.joints {
             match j.joint_type {
-                urdf_rs::JointType::Fixed => {}
-                urdf_rs::JointType::Revolute
+                urdf_rs::JointType::Fixed
+                | urdf_rs::JointType::Revolute
                 | urdf_rs::JointType::Continuous
-                | urdf_rs::JointType::Prismatic => actuated.push(j.name.clone()),
+                | urdf_rs::JointType::Prismatic => {}
                 ref t => {
                     return Err(structure(format!(
                         "joint `{}` has type {t:?}; only revolute, continuous, prismatic and fixed are supported",
@@ -179,12 +217,6 @@ impl RobotModel {
                     )))
                 }
             }
-        }
-        if actuated.len() != 6 {
-            return Err(RobotError::ActuatedJoints {
-                file: file.to_string(),
-                found: actuated,
-            });
         }
 
         // The camera link and the path root → camera.
@@ -205,22 +237,7 @@ impl RobotModel {
             link = robot.joints[ji].parent.link.as_str();
         }
         path.reverse();
-        let on_path: HashSet<&str> = path
-            .iter()
-            .map(|&i| robot.joints[i].name.as_str())
-            .collect();
-        let off: Vec<String> = actuated
-            .iter()
-            .filter(|n| !on_path.contains(n.as_str()))
-            .cloned()
-            .collect();
-        if !off.is_empty() {
-            return Err(RobotError::CameraNotOnChain {
-                file: file.to_string(),
-                camera_link: camera.to_string(),
-                joints: off,
-            });
-        }
+        let on_path: HashSet<usize> = path.iter().copied().collect();
 
         let mut joints = Vec::with_capacity(path.len());
         let mut act = Vec::with_capacity(6);
@@ -267,25 +284,148 @@ impl RobotModel {
                 velocity: j.limit.velocity.max(0.0),
             });
         }
-        let actuated: [usize; 6] = act
-            .try_into()
-            .map_err(|_| structure("internal: chain".into()))?;
+        let chain = Chain {
+            joints,
+            actuated: act,
+            base: Pose::IDENTITY,
+            mount: Pose::IDENTITY,
+        };
+        if chain.dof() < 6 {
+            return Err(RobotError::TooFewJoints {
+                file: file.to_string(),
+                camera_link: camera.to_string(),
+                chain: chain.describe(),
+                found: chain.dof(),
+            });
+        }
+        let sigma = structural_sigma(&chain);
+        if sigma < 1e-6 {
+            return Err(RobotError::CannotSteer {
+                file: file.to_string(),
+                chain: chain.describe(),
+                sigma_min: sigma,
+            });
+        }
+
+        // Actuated joints off the chain: held (at 0 inside their limits
+        // until `place` sets the configured values).
+        let mut held = Vec::new();
+        for (ji, j) in robot.joints.iter().enumerate() {
+            if on_path.contains(&ji) || j.joint_type == urdf_rs::JointType::Fixed {
+                continue;
+            }
+            let kind = if j.joint_type == urdf_rs::JointType::Prismatic {
+                JointKind::Prismatic
+            } else {
+                JointKind::Revolute
+            };
+            let (lo, hi) = if j.joint_type == urdf_rs::JointType::Continuous {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (j.limit.lower, j.limit.upper)
+            };
+            held.push(HeldJoint {
+                name: j.name.clone(),
+                kind,
+                value: if lo <= hi { 0.0f64.clamp(lo, hi) } else { 0.0 },
+                child_link: link_index[j.child.link.as_str()],
+            });
+        }
+        let default_q_start = chain
+            .limits()
+            .iter()
+            .map(|&(lo, hi)| {
+                if lo.is_finite() && hi.is_finite() {
+                    0.5 * (lo + hi)
+                } else {
+                    0.0f64.clamp(lo, hi)
+                }
+            })
+            .collect();
         let mut warnings = Vec::new();
         let visuals = link_visuals(&robot, urdf_dir, &mut warnings);
         Ok(Self {
             robot,
             file: file.to_string(),
             urdf_dir: urdf_dir.to_path_buf(),
-            chain: Chain { joints, actuated },
+            chain,
             camera_link,
             root_link,
+            held,
+            default_q_start,
             visuals,
             warnings,
         })
     }
 
+    /// Sets the positions of the held joints from `[robot] hold`.
+    pub fn set_holds(&mut self, hold: &BTreeMap<String, f64>) -> Result<(), RobotError> {
+        for (name, &value) in hold {
+            let err = |message: String| RobotError::Hold {
+                joint: name.clone(),
+                message,
+            };
+            if self.chain.joints.iter().any(|j| &j.name == name) {
+                return Err(err(format!(
+                    "joint `{name}` is on the camera chain; its start is set by q_start ({})",
+                    self.chain.describe()
+                )));
+            }
+            let Some(j) = self.robot.joints.iter().find(|j| &j.name == name) else {
+                return Err(err(format!(
+                    "no joint named `{name}` in {}; joints off the camera chain: {}",
+                    self.file,
+                    self.held
+                        .iter()
+                        .map(|h| h.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            };
+            let Some(h) = self.held.iter_mut().find(|h| &h.name == name) else {
+                return Err(err(format!("joint `{name}` is fixed: it cannot be held")));
+            };
+            let (lo, hi) = if j.joint_type == urdf_rs::JointType::Continuous {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (j.limit.lower, j.limit.upper)
+            };
+            if !(value >= lo && value <= hi) {
+                return Err(err(format!(
+                    "{value} is outside the limits [{lo}, {hi}] of joint `{name}`"
+                )));
+            }
+            h.value = value;
+        }
+        Ok(())
+    }
+
+    /// The start pose: `q_start` when given (checked for length, limits and
+    /// singularity), else the default one.
+    pub fn start_pose(&self, q_start: Option<&[f64]>) -> Result<Vec<f64>, RobotError> {
+        let q = q_start.map_or_else(|| self.default_q_start.clone(), <[f64]>::to_vec);
+        if q.len() != self.chain.dof() {
+            return Err(RobotError::StartLength {
+                found: q.len(),
+                joints: self.chain.actuated_names(),
+            });
+        }
+        self.check_within_limits(&q)?;
+        let sigma = super::dls::DampedInverse::new(&self.chain.jacobian(&q), 0.0, 0.0).sigma_min();
+        if sigma < 1e-4 {
+            return Err(RobotError::SingularStart { sigma_min: sigma });
+        }
+        Ok(q)
+    }
+
     /// Checks that `q` is inside the joint limits, naming the first joint that is not.
-    pub fn check_within_limits(&self, q: &[f64; 6]) -> Result<(), RobotError> {
+    pub fn check_within_limits(&self, q: &[f64]) -> Result<(), RobotError> {
+        if q.len() != self.chain.dof() {
+            return Err(RobotError::StartLength {
+                found: q.len(),
+                joints: self.chain.actuated_names(),
+            });
+        }
         for (k, (lo, hi)) in self.chain.limits().iter().enumerate() {
             if !(q[k] >= *lo && q[k] <= *hi) {
                 return Err(RobotError::StartOutsideLimits {
@@ -299,6 +439,34 @@ impl RobotModel {
         }
         Ok(())
     }
+}
+
+/// The largest smallest singular value of the chain's Jacobian over a few
+/// seeded poses inside the joint ranges: zero (to rounding) when the chain
+/// cannot produce every camera twist anywhere (fewer than six independent
+/// axes, or axes that cannot pan and tilt the camera).
+fn structural_sigma(chain: &Chain) -> f64 {
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let limits = chain.limits();
+    let mut best = 0.0f64;
+    for _ in 0..8 {
+        let q: Vec<f64> = limits
+            .iter()
+            .map(|&(lo, hi)| {
+                let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
+                lo + (hi - lo) * next()
+            })
+            .collect();
+        let s = super::dls::DampedInverse::new(&chain.jacobian(&q), 0.0, 0.0).sigma_min();
+        best = best.max(s);
+    }
+    best
 }
 
 #[cfg(test)]
@@ -342,7 +510,7 @@ pub(crate) mod tests {
         let m = RobotModel::load(&RobotConfig::default(), Path::new(".")).unwrap();
         assert_eq!(
             m.chain.actuated_names(),
-            [
+            vec![
                 "joint1_x",
                 "joint2_y",
                 "joint3_z",
@@ -350,7 +518,6 @@ pub(crate) mod tests {
                 "joint5_tilt",
                 "joint6_roll"
             ]
-            .map(String::from)
         );
         assert_eq!(m.robot.links[m.camera_link].name, "camera");
         let lim = m.chain.limits();
@@ -428,29 +595,47 @@ pub(crate) mod tests {
             matches!(&e, RobotError::NoCameraLink { camera_link, .. } if camera_link == "eye"),
             "{e}"
         );
-        // Five actuated joints.
+        // Five actuated joints: the message names the chain.
         let e = parse(&urdf6("", "fixed"), "camera").unwrap_err();
         assert!(
-            matches!(&e, RobotError::ActuatedJoints { found, .. } if found.len() == 5),
+            matches!(&e, RobotError::TooFewJoints { found: 5, .. }),
             "{e}"
         );
-        // Seven actuated joints.
-        let extra = "<link name=\"x\"/><joint name=\"j7\" type=\"revolute\"><parent link=\"l6\"/><child link=\"x\"/><axis xyz=\"1 0 0\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n";
-        let e = parse(&urdf6(extra, "revolute"), "camera").unwrap_err();
+        let msg = e.to_string();
         assert!(
-            matches!(&e, RobotError::ActuatedJoints { found, .. } if found.len() == 7),
-            "{e}"
+            msg.contains("j0 (prismatic) → j1 (prismatic) → j2 (revolute)")
+                && msg.contains("j5 (fixed)"),
+            "{msg}"
         );
-        // Camera on a branch not moved by all six joints: hang it from l3.
+        // A seventh joint off the chain is held: the camera chain keeps six.
+        let extra = "<link name=\"x\"/><joint name=\"j7\" type=\"revolute\"><parent link=\"l6\"/><child link=\"x\"/><axis xyz=\"1 0 0\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n";
+        let m = parse(&urdf6(extra, "revolute"), "camera").unwrap();
+        assert_eq!(m.chain.dof(), 6);
+        assert_eq!(m.held.len(), 1);
+        assert_eq!((m.held[0].name.as_str(), m.held[0].value), ("j7", 0.0));
+        // The same joint as a seventh chain joint, camera below it.
+        let t = urdf6(extra, "revolute").replace(
+            "<parent link=\"l6\"/><child link=\"camera\"/>",
+            "<parent link=\"x\"/><child link=\"camera\"/>",
+        );
+        let m = parse(&t, "camera").unwrap();
+        assert_eq!(m.chain.dof(), 7);
+        assert!(m.held.is_empty());
+        // Camera on a branch moved by three joints: too few, the rest held.
         let t = urdf6("", "revolute").replace(
             "<parent link=\"l6\"/><child link=\"camera\"/>",
             "<parent link=\"l3\"/><child link=\"camera\"/>",
         );
         let e = parse(&t, "camera").unwrap_err();
-        match &e {
-            RobotError::CameraNotOnChain { joints, .. } => assert_eq!(joints, &["j3", "j4", "j5"]),
-            _ => panic!("{e}"),
-        }
+        assert!(
+            matches!(&e, RobotError::TooFewJoints { found: 3, .. }),
+            "{e}"
+        );
+        // Six joints that cannot pan or tilt: all prismatic (three pairs
+        // of parallel axes).
+        let t = urdf6("", "prismatic").replace("type=\"revolute\"", "type=\"prismatic\"");
+        let e = parse(&t, "camera").unwrap_err();
+        assert!(matches!(&e, RobotError::CannotSteer { .. }), "{e}");
         // Unknown link, duplicate names, unsupported joint type.
         let t = urdf6("", "revolute").replace(
             "<parent link=\"l6\"/><child link=\"camera\"/>",
@@ -494,8 +679,14 @@ pub(crate) mod tests {
     #[test]
     fn start_pose_outside_limits_names_the_joint() {
         let m = RobotModel::load(&RobotConfig::default(), Path::new(".")).unwrap();
-        m.check_within_limits(&RobotConfig::default().q_start)
-            .unwrap();
+        m.start_pose(None).unwrap();
+        let e = m.start_pose(Some(&[0.0; 5])).unwrap_err();
+        assert!(
+            matches!(&e, RobotError::StartLength { found: 5, .. }),
+            "{e}"
+        );
+        assert_eq!(e.as_field_error().unwrap().field, "q_start");
+        assert!(e.to_string().contains("joint1_x, joint2_y"), "{e}");
         let e = m
             .check_within_limits(&[0.0, 0.0, 0.0, 0.0, 2.5, 0.0])
             .unwrap_err();

@@ -18,6 +18,23 @@ pub struct VisualMesh {
     pub normals: Vec<[f32; 3]>,
     /// Triangles, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
+    /// The file's own colour (an OBJ's MTL diffuse colour), RGBA in [0, 1],
+    /// when it has one; the URDF material, when given, takes precedence.
+    pub rgba: Option<[f32; 4]>,
+}
+
+/// Reads a file for `mesh-loader`: embedded files of the built-in robots
+/// (`builtin:NAME/...`, see [`super::builtin`]) or the file system.
+fn read_mesh_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    let text = path.to_string_lossy();
+    if text.starts_with("builtin:") {
+        return super::builtin::file(&text)
+            .map(<[u8]>::to_vec)
+            .ok_or_else(|| {
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no such built-in file")
+            });
+    }
+    std::fs::read(path)
 }
 
 /// Segments around a cylinder, capsule or sphere.
@@ -155,12 +172,14 @@ impl VisualMesh {
         Self::capsule(radius, 0.0)
     }
 
-    /// Reads a mesh file (STL, COLLADA `.dae` or OBJ, by extension) and
-    /// scales it per axis. All the file's meshes are merged; missing normals
-    /// are computed from the faces.
+    /// Reads a mesh file (STL, binary or ASCII, or OBJ with its MTL, by
+    /// extension; COLLADA too, though the URDF loader does not hand `.dae`
+    /// visuals here) and scales it per axis. All the file's meshes are
+    /// merged; missing normals are computed from the faces. Paths
+    /// `builtin:NAME/...` are read from the embedded robots.
     pub fn from_file(path: &std::path::Path, scale: [f64; 3]) -> Result<Self, String> {
         let scene = mesh_loader::Loader::default()
-            .load(path)
+            .load_with_reader(path, read_mesh_file)
             .map_err(|e| format!("cannot read mesh {}: {e}", path.display()))?;
         Self::from_scene(&scene, scale)
             .map_err(|e| format!("cannot read mesh {}: {e}", path.display()))
@@ -209,6 +228,12 @@ impl VisualMesh {
         if m.triangles.is_empty() {
             return Err("no triangles".into());
         }
+        m.rgba = scene
+            .materials
+            .iter()
+            .find_map(|mat| mat.color.diffuse)
+            .filter(|c| c.iter().all(|x| x.is_finite()))
+            .map(|c| c.map(|x| x.clamp(0.0, 1.0)));
         Ok(m)
     }
 

@@ -73,6 +73,25 @@ pub struct LinkVisuals {
 /// Resolves a URDF mesh file name against the URDF's directory (see the
 /// module doc). Returns the path and whether it exists.
 pub fn resolve_mesh_path(filename: &str, urdf_dir: &Path) -> (PathBuf, bool) {
+    if urdf_dir.to_string_lossy().starts_with("builtin:") {
+        // An embedded robot: its files are looked up in its table.
+        // `package://PKG/REST`: REST inside the robot's folder, or PKG/REST
+        // (the Panda's package is its `meshes` folder).
+        let candidates: Vec<&str> = match filename.strip_prefix("package://") {
+            Some(r) => vec![r.split_once('/').map_or(r, |(_, t)| t), r],
+            None => vec![filename],
+        };
+        for rel in &candidates {
+            let path = PathBuf::from(format!("{}/{rel}", urdf_dir.display()));
+            if super::builtin::file(&path.to_string_lossy()).is_some() {
+                return (path, true);
+            }
+        }
+        return (
+            PathBuf::from(format!("{}/{}", urdf_dir.display(), candidates[0])),
+            false,
+        );
+    }
     if let Some(rest) = filename.strip_prefix("package://") {
         let (pkg, tail) = rest.split_once('/').unwrap_or((rest, ""));
         let mut candidates = Vec::new();
@@ -116,7 +135,20 @@ fn colour_of(m: &Option<urdf_rs::Material>, robot: &urdf_rs::Robot) -> Option<[f
 
 /// A URDF geometry as a [`VisualShape`]; `Err` carries the resolved path of
 /// a mesh file that does not exist.
-fn shape_of(g: &urdf_rs::Geometry, urdf_dir: &Path) -> Result<VisualShape, PathBuf> {
+/// Why a URDF geometry cannot be drawn.
+enum Unusable {
+    /// The mesh file does not exist (resolved path).
+    Missing(PathBuf),
+    /// A COLLADA file: not read, the collision shape is drawn instead.
+    Collada(PathBuf),
+}
+
+fn is_collada(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("dae"))
+}
+
+fn shape_of(g: &urdf_rs::Geometry, urdf_dir: &Path) -> Result<VisualShape, Unusable> {
     Ok(match g {
         urdf_rs::Geometry::Box { size } => VisualShape::Box { size: size.0 },
         urdf_rs::Geometry::Cylinder { radius, length } => VisualShape::Cylinder {
@@ -130,8 +162,11 @@ fn shape_of(g: &urdf_rs::Geometry, urdf_dir: &Path) -> Result<VisualShape, PathB
         urdf_rs::Geometry::Sphere { radius } => VisualShape::Sphere { radius: *radius },
         urdf_rs::Geometry::Mesh { filename, scale } => {
             let (path, exists) = resolve_mesh_path(filename, urdf_dir);
+            if is_collada(&path) {
+                return Err(Unusable::Collada(path));
+            }
             if !exists {
-                return Err(path);
+                return Err(Unusable::Missing(path));
             }
             VisualShape::Mesh {
                 path,
@@ -166,12 +201,12 @@ pub fn link_visuals(
                     origin: pose_from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
                     rgba,
                 }),
-                Err(path) => {
+                Err(why) => {
                     let written = match &v.geometry {
                         urdf_rs::Geometry::Mesh { filename, .. } => filename.clone(),
                         _ => String::new(),
                     };
-                    missing.push((written, path, rgba));
+                    missing.push((written, why, rgba));
                 }
             }
         }
@@ -190,7 +225,11 @@ pub fn link_visuals(
         } else {
             Vec::new()
         };
-        for (written, path, _) in &missing {
+        for (written, why, _) in &missing {
+            let (path, problem) = match why {
+                Unusable::Missing(p) => (p, "not found"),
+                Unusable::Collada(p) => (p, "is COLLADA (.dae), which is not read"),
+            };
             let shown = std::path::absolute(path).unwrap_or_else(|_| path.clone());
             let consequence = if !visuals.is_empty() {
                 "drawing its other visuals".to_string()
@@ -202,7 +241,7 @@ pub fn link_visuals(
                 "the link has no visual".to_string()
             };
             warnings.push(format!(
-                "link `{}`: visual mesh `{written}` not found (resolved to {}); {consequence}",
+                "link `{}`: visual mesh `{written}` {problem} (resolved to {}); {consequence}",
                 link.name,
                 shown.display()
             ));

@@ -11,6 +11,12 @@
 //! under gravity (the camera's motion comes out of the physics step, with a
 //! controller's lag) or moved exactly (kinematic drive, for exact tests).
 //!
+//! Any serial arm: N ≥ 6 actuated joints on the chain root → camera link
+//! (for N > 6 the redundancy is resolved by the damped pseudo-inverse plus
+//! a joint-limit gradient projected on the task's null space), the joints
+//! off the chain held still, the root placed at the base pose and the
+//! optical frame at the camera mount ([`super::Chain`]).
+//!
 //! Precision: rapier computes in f32. The camera pose reported here is the
 //! f64 forward kinematics of the physics' joint coordinates through the URDF
 //! chain ([`super::chain`]); it agrees with rapier's own link pose within
@@ -18,14 +24,14 @@
 
 use super::chain::{rotation_log, JointKind};
 use super::config::{Drive, RobotConfig};
-use super::dls::{damped_inverse, limit_scale};
+use super::dls::{limit_avoidance, limit_scale, DampedInverse};
 use super::error::RobotError;
 use super::model::RobotModel;
 use super::props::Props;
 use super::visuals::LinkVisuals;
 use crate::camera::Pose;
 use glam::{DQuat, DVec3};
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::{DVector, Matrix6xX, Vector6};
 use rapier3d::math::{Real, Vector};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
@@ -53,19 +59,20 @@ pub struct StepReport {
     pub mean_linear_error: f64,
     /// `|log(R₀ᵀR₁)/duration − ω_commanded|` over the whole step (rad/s).
     pub mean_angular_error: f64,
-    /// Factor applied to the joint velocities to respect the limits (1 = none).
+    /// Smallest factor applied to the joint velocities over the step to
+    /// respect the limits (1 = none).
     pub limit_scale: f64,
-    /// The actuated joint (0..6) whose position limit is reached in this step.
+    /// The actuated joint (0..N) whose position limit is reached in this step.
     pub limit_reached: Option<usize>,
     /// The actuated joint whose velocity limit slowed the motion.
     pub velocity_limited: Option<usize>,
-    /// Smallest singular value of the camera Jacobian at the start of the step.
+    /// Smallest singular value of the camera Jacobian over the step's sub-steps.
     pub sigma_min: f64,
     /// Lowest camera height above the floor (`z`) over the sub-steps, metres.
     pub min_camera_height: f64,
 }
 
-/// One actuated joint in rapier terms.
+/// One actuated (or held) joint in rapier terms.
 #[derive(Debug, Clone, Copy)]
 struct Actuator {
     /// Multibody link id of the joint's child link.
@@ -78,13 +85,26 @@ struct Actuator {
     axis: JointAxis,
 }
 
+/// Per-step buffers of [`RobotWorld::step`], kept so that the loop does
+/// not allocate.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    jac: Matrix6xX<f64>,
+    qdot: DVector<f64>,
+    z: DVector<f64>,
+    tmp: DVector<f64>,
+}
+
 /// The robot, its floor and props, in a rapier world.
 pub struct RobotWorld {
     pub(crate) physics: PhysicsWorld,
     model: RobotModel,
     drive: Drive,
-    kp: f64,
-    kd: f64,
+    /// Motor position gain of each actuated joint, 1/s² (acceleration-based).
+    kp: Vec<f64>,
+    /// Motor velocity gain of each actuated joint, 1/s.
+    kd: Vec<f64>,
+    null_space_gain: f64,
     physics_dt: f64,
     pinv_damping: f64,
     pinv_threshold: f64,
@@ -92,13 +112,51 @@ pub struct RobotWorld {
     link_bodies: Vec<RigidBodyHandle>,
     multibody: MultibodyIndex,
     camera_mb_link: usize,
-    act: [Actuator; 6],
-    limits: [(f64, f64); 6],
-    vmax: [f64; 6],
+    act: Vec<Actuator>,
+    /// Joints off the chain and the position each is held at.
+    held: Vec<(Actuator, f64)>,
+    limits: Vec<(f64, f64)>,
+    vmax: Vec<f64>,
     /// Kinematic drive: the exact joint state. Motor drive: the reference.
-    q: [f64; 6],
+    q: Vec<f64>,
     time: f64,
+    scratch: Scratch,
     pub(crate) props: Props,
+}
+
+/// The motor position gain of a Cartesian arm, 1/s² (a 180 rad/s natural
+/// frequency).
+pub const CARTESIAN_KP: f64 = 32400.0;
+
+/// The motor position gain of an articulated arm, 1/s² (360 rad/s).
+pub const ARTICULATED_KP: f64 = 130000.0;
+
+/// The default motor gain and solver iterations of an arm, from its
+/// structure: Cartesian (at least three prismatic joints on the chain carry
+/// the translation; the joints barely couple) gets [`CARTESIAN_KP`] and one
+/// solver iteration, articulated (revolute joints carry it, and every
+/// joint's inertia couples into the others') gets [`ARTICULATED_KP`] and
+/// two. Measured on the AFMA6, Panda and iiwa (docs/PERFORMANCE.md): with
+/// the Cartesian setting an articulated arm leaks up to 0.04 rad/s of
+/// rotation into a pure translation; with its own, below 0.004.
+pub fn default_motor_gains(chain: &super::Chain) -> (f64, usize) {
+    let prismatic = (0..chain.dof())
+        .filter(|&k| chain.actuated_joint(k).kind == JointKind::Prismatic)
+        .count();
+    if prismatic >= 3 {
+        (CARTESIAN_KP, 1)
+    } else {
+        (ARTICULATED_KP, 2)
+    }
+}
+
+fn to_rapier_pose(p: &Pose) -> rapier3d::math::Pose {
+    let (t, r) = (p.translation, p.rotation);
+    rapier3d::math::Pose::from_parts(
+        Vector::new(t.x as Real, t.y as Real, t.z as Real),
+        rapier3d::math::Rotation::from_xyzw(r.x as Real, r.y as Real, r.z as Real, r.w as Real)
+            .normalize(),
+    )
 }
 
 fn to_pose(p: &rapier3d::math::Pose) -> Pose {
@@ -110,19 +168,22 @@ fn to_pose(p: &rapier3d::math::Pose) -> Pose {
 }
 
 impl RobotWorld {
-    /// Loads the robot of `cfg` (URDF paths relative to `base_dir`), puts it
-    /// at `cfg.q_start` above a floor at `z = 0` and, in motor drive, lets it
-    /// settle for `cfg.settle_time` under gravity (the clock restarts at 0).
+    /// Loads the robot of `cfg` (URDF paths relative to `base_dir`), stands
+    /// its root at the base pose, puts it at `cfg.q_start` above a floor at
+    /// `z = 0` and, in motor drive, lets it settle for `cfg.settle_time`
+    /// under gravity (the clock restarts at 0).
     pub fn new(cfg: &RobotConfig, base_dir: &Path) -> Result<Self, RobotError> {
         cfg.validate()?;
         let model = RobotModel::load(cfg, base_dir)?;
         Self::from_model(cfg, model)
     }
 
-    /// As [`Self::new`] with an already loaded model.
-    pub fn from_model(cfg: &RobotConfig, model: RobotModel) -> Result<Self, RobotError> {
+    /// As [`Self::new`] with an already loaded (and placed, see
+    /// [`RobotModel::place`]) model.
+    pub fn from_model(cfg: &RobotConfig, mut model: RobotModel) -> Result<Self, RobotError> {
         cfg.validate()?;
-        model.check_within_limits(&cfg.q_start)?;
+        model.place(cfg)?;
+        let q_start = model.start_pose(cfg.q_start.as_deref())?;
         let internal = |m: &str| RobotError::Structure {
             file: model.file.clone(),
             message: m.to_string(),
@@ -135,7 +196,9 @@ impl RobotWorld {
             Vector::ZERO
         };
         physics.integration_parameters.dt = cfg.physics_dt as Real;
-        physics.integration_parameters.num_solver_iterations = cfg.solver_iterations;
+        let (default_kp, default_iterations) = default_motor_gains(&model.chain);
+        physics.integration_parameters.num_solver_iterations =
+            cfg.solver_iterations.unwrap_or(default_iterations);
         // No continuous collision detection: nothing here moves fast enough
         // to tunnel (the pulled box moves at most about a centimetre per
         // step, when its cord first goes taut, against its centimetres of
@@ -151,6 +214,7 @@ impl RobotWorld {
             make_roots_fixed: true,
             squeeze_empty_fixed_links: false,
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            shift: to_rapier_pose(&model.chain.base),
             ..Default::default()
         };
         let urdf = UrdfRobot::from_robot(&model.robot, options, &model.urdf_dir);
@@ -190,18 +254,9 @@ impl RobotWorld {
             let id = physics.multibody_joints.rigid_body_link(link_bodies[li])?;
             Some((id.multibody, id.id))
         };
-        let mut act = Vec::with_capacity(6);
-        for k in 0..6 {
-            let cj = model.chain.actuated_joint(k);
-            let child = model
-                .robot
-                .joints
-                .iter()
-                .find(|j| j.name == cj.name)
-                .map(|j| j.child.link.clone())
-                .ok_or_else(|| internal("actuated joint vanished"))?;
+        let actuator = |child: &str, kind: JointKind| -> Result<Actuator, RobotError> {
             let (mb, link) =
-                mb_link_of(&child).ok_or_else(|| internal("actuated link not in the multibody"))?;
+                mb_link_of(child).ok_or_else(|| internal("actuated link not in the multibody"))?;
             if mb != multibody {
                 return Err(internal(
                     "the camera and an actuated joint are in different multibodies",
@@ -217,19 +272,35 @@ impl RobotWorld {
                     "an actuated joint does not have exactly one degree of freedom",
                 ));
             }
-            let (coord, axis) = if cj.kind == JointKind::Prismatic {
+            let (coord, axis) = if kind == JointKind::Prismatic {
                 (0, JointAxis::LinX)
             } else {
                 (3, JointAxis::AngX)
             };
-            act.push(Actuator {
+            Ok(Actuator {
                 link,
                 dof: l.assembly_id(),
                 coord,
                 axis,
-            });
+            })
+        };
+        let mut act = Vec::with_capacity(model.chain.dof());
+        for k in 0..model.chain.dof() {
+            let cj = model.chain.actuated_joint(k);
+            let child = model
+                .robot
+                .joints
+                .iter()
+                .find(|j| j.name == cj.name)
+                .map(|j| j.child.link.clone())
+                .ok_or_else(|| internal("actuated joint vanished"))?;
+            act.push(actuator(&child, cj.kind)?);
         }
-        let act: [Actuator; 6] = act.try_into().map_err(|_| internal("actuators"))?;
+        let mut held = Vec::with_capacity(model.held.len());
+        for h in &model.held {
+            let child = model.robot.links[h.child_link].name.clone();
+            held.push((actuator(&child, h.kind)?, h.value));
+        }
 
         // The floor: the top face of a large fixed slab at z = 0.
         let floor = physics
@@ -243,12 +314,16 @@ impl RobotWorld {
             .insert_with_parent(floor_collider, floor, &mut physics.bodies);
 
         let limits = model.chain.limits();
-        let vmax = [0, 1, 2, 3, 4, 5].map(|k| model.chain.actuated_joint(k).velocity);
+        let n = model.chain.dof();
+        let vmax = (0..n)
+            .map(|k| model.chain.actuated_joint(k).velocity)
+            .collect();
         let mut world = Self {
             physics,
             drive: cfg.drive,
-            kp: cfg.motor_kp,
-            kd: cfg.motor_kd,
+            kp: vec![default_kp; n],
+            kd: vec![2.0 * default_kp.sqrt(); n],
+            null_space_gain: cfg.null_space_gain,
             physics_dt: cfg.physics_dt,
             pinv_damping: cfg.pinv_damping,
             pinv_threshold: cfg.pinv_threshold,
@@ -256,16 +331,29 @@ impl RobotWorld {
             multibody,
             camera_mb_link,
             act,
+            held,
             limits,
             vmax,
-            q: cfg.q_start,
+            q: q_start,
             time: 0.0,
+            scratch: Scratch {
+                jac: Matrix6xX::zeros(n),
+                qdot: DVector::zeros(n),
+                z: DVector::zeros(n),
+                tmp: DVector::zeros(n),
+            },
             props: Props::default(),
             model,
         };
         world.impose_q();
+        world.set_gains(cfg, default_kp);
         if world.drive == Drive::Motor {
-            let efforts = [0, 1, 2, 3, 4, 5].map(|k| world.model.chain.actuated_joint(k).effort);
+            let efforts: Vec<f64> = (0..n)
+                .map(|k| world.model.chain.actuated_joint(k).effort)
+                .collect();
+            let act = world.act.clone();
+            let held = world.held.clone();
+            let hold_gain = world.kp.iter().copied().fold(0.0, f64::max);
             let mb = world.multibody_mut();
             for (a, effort) in act.iter().zip(efforts) {
                 if let Some(l) = mb.link_mut(a.link) {
@@ -274,7 +362,19 @@ impl RobotWorld {
                     }
                 }
             }
-            world.set_motors(&[0.0; 6]);
+            // Held joints: a stiff position motor at their value, for good.
+            for (a, value) in &held {
+                if let Some(l) = mb.link_mut(a.link) {
+                    l.joint.data.set_motor(
+                        a.axis,
+                        *value as Real,
+                        0.0,
+                        hold_gain as Real,
+                        2.0 * hold_gain.sqrt() as Real,
+                    );
+                }
+            }
+            world.set_motors_zero();
             let n = (cfg.settle_time / cfg.physics_dt).round() as usize;
             for _ in 0..n {
                 world.physics.step();
@@ -282,6 +382,15 @@ impl RobotWorld {
         }
         world.time = 0.0;
         Ok(world)
+    }
+
+    /// The motor gains: `motor_kp` / `motor_kd` when given, else the arm's
+    /// default ([`default_motor_gains`]) with critical damping.
+    fn set_gains(&mut self, cfg: &RobotConfig, default_kp: f64) {
+        let n = self.dof();
+        let kp = cfg.motor_kp.unwrap_or(default_kp);
+        self.kp = vec![kp; n];
+        self.kd = vec![cfg.motor_kd.unwrap_or(2.0 * kp.sqrt()); n];
     }
 
     fn multibody(&self) -> &Multibody {
@@ -298,15 +407,20 @@ impl RobotWorld {
             .expect("the robot multibody exists")
     }
 
-    /// Sets the multibody's joint coordinates to `self.q` and updates the links.
+    /// Sets the multibody's joint coordinates to `self.q` (and the held
+    /// joints to their values) and updates the links.
     fn impose_q(&mut self) {
-        let (q, act) = (self.q, self.act);
         let mb = self
             .physics
             .multibody_joints
             .get_multibody_mut(self.multibody)
             .expect("multibody");
-        for (a, qk) in act.iter().zip(q) {
+        let targets = self
+            .act
+            .iter()
+            .zip(self.q.iter().copied())
+            .chain(self.held.iter().map(|(a, v)| (a, *v)));
+        for (a, qk) in targets {
             if let Some(l) = mb.link_mut(a.link) {
                 let cur = l.joint.coords()[a.coord];
                 l.joint.apply_displacement(&[qk as Real - cur]);
@@ -317,29 +431,55 @@ impl RobotWorld {
     }
 
     /// Motor targets: position `self.q` (the reference), velocity `qdot`.
-    fn set_motors(&mut self, qdot: &[f64; 6]) {
-        let (q, act, kp, kd) = (self.q, self.act, self.kp as Real, self.kd as Real);
-        let mb = self.multibody_mut();
-        for k in 0..6 {
-            if let Some(l) = mb.link_mut(act[k].link) {
-                l.joint
-                    .data
-                    .set_motor(act[k].axis, q[k] as Real, qdot[k] as Real, kp, kd);
+    fn set_motors(&mut self, qdot: &DVector<f64>) {
+        let mb = self
+            .physics
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("the robot multibody exists");
+        for (k, a) in self.act.iter().enumerate() {
+            if let Some(l) = mb.link_mut(a.link) {
+                l.joint.data.set_motor(
+                    a.axis,
+                    self.q[k] as Real,
+                    qdot[k] as Real,
+                    self.kp[k] as Real,
+                    self.kd[k] as Real,
+                );
             }
         }
     }
 
-    /// Puts the arm at joint positions `q` at rest (velocities zero, motor
-    /// references and targets at `q`). Errors if `q` is outside the limits.
-    pub fn set_joint_positions(&mut self, q: [f64; 6]) -> Result<(), RobotError> {
-        self.model.check_within_limits(&q)?;
-        self.q = q;
+    /// Motor targets at `self.q`, at rest.
+    fn set_motors_zero(&mut self) {
+        let mut zero = std::mem::take(&mut self.scratch.qdot);
+        zero.fill(0.0);
+        self.set_motors(&zero);
+        self.scratch.qdot = zero;
+    }
+
+    /// Puts the arm at joint positions `q` (N entries) at rest (velocities
+    /// zero, motor references and targets at `q`). Errors if `q` has the
+    /// wrong length or is outside the limits.
+    pub fn set_joint_positions(&mut self, q: &[f64]) -> Result<(), RobotError> {
+        self.model.check_within_limits(q)?;
+        self.q.copy_from_slice(q);
         self.multibody_mut().generalized_velocity_mut().fill(0.0);
         self.impose_q();
         if self.drive == Drive::Motor {
-            self.set_motors(&[0.0; 6]);
+            self.set_motors_zero();
         }
         Ok(())
+    }
+
+    /// Number of actuated joints on the camera chain.
+    pub fn dof(&self) -> usize {
+        self.act.len()
+    }
+
+    /// The motor gains in use, `(kp, kd)` per actuated joint.
+    pub fn motor_gains(&self) -> (&[f64], &[f64]) {
+        (&self.kp, &self.kd)
     }
 
     /// The loaded model (URDF, chain, visuals).
@@ -357,50 +497,77 @@ impl RobotWorld {
         self.time
     }
 
-    /// Names of the six actuated joints, root first.
-    pub fn joint_names(&self) -> [String; 6] {
+    /// Names of the actuated joints, root first.
+    pub fn joint_names(&self) -> Vec<String> {
         self.model.chain.actuated_names()
     }
 
-    /// Joint limits `(lower, upper)` of the six actuated joints.
-    pub fn joint_limits(&self) -> [(f64, f64); 6] {
-        self.limits
+    /// Joint limits `(lower, upper)` of the actuated joints.
+    pub fn joint_limits(&self) -> &[(f64, f64)] {
+        &self.limits
     }
 
-    /// Joint positions (m, rad): the exact state in kinematic drive, the
-    /// physics' joint coordinates in motor drive.
-    pub fn joint_positions(&self) -> [f64; 6] {
+    /// Position of actuated joint `k`: the exact state in kinematic drive,
+    /// the physics' joint coordinate in motor drive.
+    fn joint_position(&self, k: usize) -> f64 {
         if self.drive == Drive::Kinematic {
-            return self.q;
+            return self.q[k];
         }
-        let mb = self.multibody();
-        self.act.map(|a| {
-            mb.link(a.link)
-                .map_or(0.0, |l| l.joint().coords()[a.coord] as f64)
-        })
+        let a = self.act[k];
+        self.multibody()
+            .link(a.link)
+            .map_or(0.0, |l| l.joint().coords()[a.coord] as f64)
+    }
+
+    /// Joint positions (m, rad), chain order: the exact state in kinematic
+    /// drive, the physics' joint coordinates in motor drive.
+    pub fn joint_positions(&self) -> Vec<f64> {
+        (0..self.dof()).map(|k| self.joint_position(k)).collect()
     }
 
     /// Joint velocities (m/s, rad/s) from the physics.
-    pub fn joint_velocities(&self) -> [f64; 6] {
+    pub fn joint_velocities(&self) -> Vec<f64> {
         let v = self.multibody().generalized_velocity();
         self.act
+            .iter()
             .map(|a| v.get(a.dof).copied().unwrap_or(0.0) as f64)
+            .collect()
     }
 
-    /// `world_from_camera` of the camera link (the optical frame), f64 forward
-    /// kinematics of [`Self::joint_positions`] through the URDF chain.
+    /// Positions of the held joints (off the chain) from the physics, with
+    /// their names.
+    pub fn held_positions(&self) -> Vec<(String, f64)> {
+        let mb = self.multibody();
+        self.model
+            .held
+            .iter()
+            .zip(&self.held)
+            .map(|(h, (a, _))| {
+                let q = mb
+                    .link(a.link)
+                    .map_or(0.0, |l| l.joint().coords()[a.coord] as f64);
+                (h.name.clone(), q)
+            })
+            .collect()
+    }
+
+    /// `world_from_optical`: the optical frame (camera link · mount), f64
+    /// forward kinematics of the joint positions through the URDF chain.
     pub fn camera_pose(&self) -> Pose {
-        self.model.chain.forward(&self.joint_positions())
+        self.model.chain.forward_with(|k| self.joint_position(k))
     }
 
-    /// The camera link's pose as rapier has it (f32 rigid-body pose).
+    /// The optical frame as rapier has the camera link (f32 rigid-body
+    /// pose, times the mount).
     pub fn camera_pose_physics(&self) -> Pose {
-        to_pose(self.physics.bodies[self.link_bodies[self.model.camera_link]].position())
+        let link =
+            to_pose(self.physics.bodies[self.link_bodies[self.model.camera_link]].position());
+        self.model.chain.mounted(&link)
     }
 
-    /// Independent forward kinematics of the camera at `q` from the URDF
-    /// joint chain (origins, axes), without rapier.
-    pub fn forward_kinematics_camera(&self, q: &[f64; 6]) -> Pose {
+    /// Independent forward kinematics of the optical frame at `q` from the
+    /// URDF joint chain (origins, axes, base, mount), without rapier.
+    pub fn forward_kinematics_camera(&self, q: &[f64]) -> Pose {
         self.model.chain.forward(q)
     }
 
@@ -409,21 +576,33 @@ impl RobotWorld {
     /// velocities (chain order) to `[v; ω]` with `v` the linear velocity of the
     /// camera origin in the **world** frame and `ω` the angular velocity in
     /// the **camera** frame — the layout of [`CameraTwist`].
-    pub fn camera_jacobian(&self) -> Matrix6<f64> {
+    pub fn camera_jacobian(&self) -> Matrix6xX<f64> {
+        let mut out = Matrix6xX::zeros(self.dof());
+        self.camera_jacobian_into(&mut out);
+        out
+    }
+
+    /// As [`Self::camera_jacobian`] into `out` (6 × N; no allocation when it
+    /// has that shape).
+    pub fn camera_jacobian_into(&self, out: &mut Matrix6xX<f64>) {
+        if out.ncols() != self.dof() {
+            *out = Matrix6xX::zeros(self.dof());
+        }
+        out.fill(0.0);
         let mb = self.multibody();
         let jac = mb.body_jacobian(self.camera_mb_link);
-        let link_pose = self.camera_pose_physics();
         let body = &self.physics.bodies[self.link_bodies[self.model.camera_link]];
+        let link_pose = to_pose(body.position());
+        let optical = self.model.chain.mounted(&link_pose);
         let com_local = body.local_center_of_mass();
         let com = link_pose.transform_point(DVec3::new(
             com_local.x as f64,
             com_local.y as f64,
             com_local.z as f64,
         ));
-        // v_origin = v_com + ω × (origin − com) = v_com − (origin − com) × ω.
-        let r = link_pose.translation - com;
-        let rinv = link_pose.rotation.inverse();
-        let mut out = Matrix6::zeros();
+        // v_optical = v_com + ω × (p_optical − com).
+        let r = optical.translation - com;
+        let rinv = optical.rotation.inverse();
         for (k, a) in self.act.iter().enumerate() {
             if a.dof >= jac.ncols() {
                 continue;
@@ -445,26 +624,34 @@ impl RobotWorld {
                 out[(i + 3, k)] = wc[i];
             }
         }
-        out
     }
 
-    /// Joint velocities that produce `twist` now: damped least-squares inverse
-    /// of [`Self::camera_jacobian`]. Returns them and the smallest singular value.
-    pub fn joint_velocities_for(&self, twist: &CameraTwist) -> ([f64; 6], f64) {
-        let x = twist_vector(twist);
-        let (qd, smin) = damped_inverse(
-            &self.camera_jacobian(),
-            &x,
-            self.pinv_damping,
-            self.pinv_threshold,
-        );
-        ([qd[0], qd[1], qd[2], qd[3], qd[4], qd[5]], smin)
+    /// Joint velocities that produce `twist` now: damped least-squares
+    /// inverse of [`Self::camera_jacobian`], plus for N > 6 the joint-limit
+    /// gradient projected on its null space. Returns them and the smallest
+    /// singular value.
+    pub fn joint_velocities_for(&self, twist: &CameraTwist) -> (Vec<f64>, f64) {
+        let mut s = self.scratch.clone();
+        let smin = self.resolve(&twist_vector(twist), &mut s);
+        (s.qdot.as_slice().to_vec(), smin)
+    }
+
+    /// `s.qdot = J⁺ x (+ (I − J⁺J) z for N > 6)`, at the current state.
+    fn resolve(&self, x: &Vector6<f64>, s: &mut Scratch) -> f64 {
+        self.camera_jacobian_into(&mut s.jac);
+        let inv = DampedInverse::new(&s.jac, self.pinv_damping, self.pinv_threshold);
+        inv.apply(&s.jac, x, &mut s.qdot);
+        if self.dof() > 6 && self.null_space_gain > 0.0 {
+            limit_avoidance(&self.q, &self.limits, self.null_space_gain, &mut s.z);
+            inv.add_null_space(&s.jac, &s.z, &mut s.qdot, &mut s.tmp);
+        }
+        inv.sigma_min()
     }
 
     /// Applies `twist` for `duration` seconds in physics sub-steps of at most
-    /// `physics_dt` (the Jacobian is evaluated once, at the start: the joint
-    /// velocities are held over the step, as a controller holds its command
-    /// over a control period).
+    /// `physics_dt`. The twist is held over the step, as a controller holds
+    /// its command over a control period; the joint velocities are re-solved
+    /// from the Jacobian at every sub-step (resolved-rate control).
     pub fn step(&mut self, twist: CameraTwist, duration: f64) -> Result<StepReport, RobotError> {
         let x = twist_vector(&twist);
         if !x.iter().all(|v| v.is_finite()) {
@@ -481,14 +668,7 @@ impl RobotWorld {
         let h = duration / n as f64;
         self.physics.integration_parameters.dt = h as Real;
 
-        let (qd, smin) = damped_inverse(
-            &self.camera_jacobian(),
-            &x,
-            self.pinv_damping,
-            self.pinv_threshold,
-        );
-        let scale = limit_scale(&self.q, &qd, duration, &self.limits, &self.vmax);
-        let qdot = [0, 1, 2, 3, 4, 5].map(|i| qd[i] * scale.scale);
+        let mut scratch = std::mem::take(&mut self.scratch);
         let v_cmd = DVec3::from_array(twist.linear_world);
         let w_cmd = DVec3::from_array(twist.angular_camera);
 
@@ -496,15 +676,34 @@ impl RobotWorld {
         let mut prev = start;
         let mut report = StepReport {
             substeps: n,
-            limit_scale: scale.scale,
-            limit_reached: scale.position_limited,
-            velocity_limited: scale.velocity_limited,
-            sigma_min: smin,
+            limit_scale: 1.0,
+            sigma_min: f64::INFINITY,
             min_camera_height: start.translation.z,
             ..Default::default()
         };
-        for _ in 0..n {
-            self.substep(&qdot, h);
+        for i in 0..n {
+            // Resolved-rate control at the physics rate: the Cartesian twist
+            // is held over the period and the joint velocities re-solved at
+            // every sub-step from the arm's configuration (holding q̇ over a
+            // whole period would leak rotation into the image pair on a
+            // revolute arm, whose Jacobian changes as it moves).
+            let smin = self.resolve(&x, &mut scratch);
+            let remaining = duration - i as f64 * h;
+            let scale = limit_scale(
+                &self.q,
+                scratch.qdot.as_slice(),
+                remaining,
+                &self.limits,
+                &self.vmax,
+            );
+            scratch.qdot *= scale.scale;
+            report.sigma_min = report.sigma_min.min(smin);
+            if scale.scale < report.limit_scale {
+                report.limit_scale = scale.scale;
+            }
+            report.limit_reached = report.limit_reached.or(scale.position_limited);
+            report.velocity_limited = report.velocity_limited.or(scale.velocity_limited);
+            self.substep(&scratch.qdot, h);
             let pose = self.camera_pose();
             let (v, w) = achieved_twist(&prev, &pose, h);
             report.max_linear_error = report.max_linear_error.max((v - v_cmd).length());
@@ -516,28 +715,22 @@ impl RobotWorld {
         report.mean_linear_error = (v - v_cmd).length();
         report.mean_angular_error = (w - w_cmd).length();
         self.physics.integration_parameters.dt = self.physics_dt as Real;
+        self.scratch = scratch;
         Ok(report)
     }
 
     /// One physics sub-step of length `h` with joint velocities `qdot`.
-    fn substep(&mut self, qdot: &[f64; 6], h: f64) {
-        for (q, v) in self.q.iter_mut().zip(qdot) {
+    fn substep(&mut self, qdot: &DVector<f64>, h: f64) {
+        for (q, v) in self.q.iter_mut().zip(qdot.iter()) {
             *q += v * h;
         }
         match self.drive {
             Drive::Kinematic => {
-                let act = self.act;
-                let mut vel = self.multibody_mut().generalized_velocity_mut();
-                for (a, v) in act.iter().zip(qdot) {
-                    vel[a.dof] = *v as Real;
-                }
+                self.set_velocities(qdot);
                 self.props.before_step(&mut self.physics);
                 self.physics.step();
                 self.impose_q();
-                let mut vel = self.multibody_mut().generalized_velocity_mut();
-                for (a, v) in act.iter().zip(qdot) {
-                    vel[a.dof] = *v as Real;
-                }
+                self.set_velocities(qdot);
             }
             Drive::Motor => {
                 self.set_motors(qdot);
@@ -546,6 +739,23 @@ impl RobotWorld {
             }
         }
         self.time += h;
+    }
+
+    /// Sets the multibody's generalized velocities: `qdot` on the chain, 0
+    /// on the held joints.
+    fn set_velocities(&mut self, qdot: &DVector<f64>) {
+        let mb = self
+            .physics
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("the robot multibody exists");
+        let mut vel = mb.generalized_velocity_mut();
+        for (a, v) in self.act.iter().zip(qdot.iter()) {
+            vel[a.dof] = *v as Real;
+        }
+        for (a, _) in &self.held {
+            vel[a.dof] = 0.0;
+        }
     }
 
     /// Problems found while loading the robot that did not stop it (a

@@ -46,7 +46,7 @@ fn rapier_forward_kinematics_matches_the_urdf_chain() {
     let mut rng = SplitMix(7);
     for _ in 0..10 {
         let q = random_q(&w, &mut rng);
-        w.set_joint_positions(q).unwrap();
+        w.set_joint_positions(&q).unwrap();
         let rapier = w.camera_pose_physics();
         let chain = w.forward_kinematics_camera(&q);
         assert!(
@@ -57,7 +57,7 @@ fn rapier_forward_kinematics_matches_the_urdf_chain() {
         // The multibody Jacobian against the geometric chain Jacobian.
         let jr = w.camera_jacobian();
         let jc = w.model().chain.jacobian(&q);
-        assert!((jr - jc).abs().max() < 1e-5, "q = {q:?}\n{jr}\n{jc}");
+        assert!((&jr - &jc).abs().max() < 1e-5, "q = {q:?}\n{jr}\n{jc}");
     }
 }
 
@@ -68,12 +68,12 @@ fn any_six_dof_urdf_with_a_camera_link_works() {
     // This toy arm is close to singular here (σ_min ≈ 0.012): exact inverse.
     let cfg = RobotConfig {
         drive: Drive::Kinematic,
-        q_start: [0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
+        q_start: Some(vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6]),
         pinv_threshold: 1e-3,
         ..Default::default()
     };
     let mut w = RobotWorld::from_model(&cfg, model).unwrap();
-    let q = cfg.q_start;
+    let q = cfg.q_start.clone().unwrap();
     assert!(
         (w.camera_pose_physics().translation - w.forward_kinematics_camera(&q).translation)
             .length()
@@ -114,7 +114,7 @@ fn kinematic_drive_produces_the_commanded_twist() {
     ];
     for t in twists {
         let q = random_q(&w, &mut rng);
-        w.set_joint_positions(q).unwrap();
+        w.set_joint_positions(&q).unwrap();
         let p0 = w.camera_pose();
         let r = w.step(t, 1e-4).unwrap();
         let (v, om) = achieved_twist(&p0, &w.camera_pose(), 1e-4);
@@ -195,7 +195,7 @@ fn joint_limits_stop_the_motion_and_are_reported() {
     let mut w = world(Drive::Kinematic);
     let mut q = w.joint_positions();
     q[0] = 0.59;
-    w.set_joint_positions(q).unwrap();
+    w.set_joint_positions(&q).unwrap();
     let r = w
         .step(
             CameraTwist {
@@ -235,11 +235,11 @@ fn bad_inputs_are_typed_errors() {
         Err(RobotError::BadCommand(_))
     ));
     assert!(matches!(
-        w.set_joint_positions([0.0, 0.0, 0.0, 0.0, 3.0, 0.0]),
+        w.set_joint_positions(&[0.0, 0.0, 0.0, 0.0, 3.0, 0.0]),
         Err(RobotError::StartOutsideLimits { index: 4, .. })
     ));
     let cfg = RobotConfig {
-        q_start: [0.7, 0.0, 0.0, 0.0, 0.5, 0.0],
+        q_start: Some(vec![0.7, 0.0, 0.0, 0.0, 0.5, 0.0]),
         ..Default::default()
     };
     let e = RobotWorld::new(&cfg, Path::new(".")).err().unwrap();
@@ -390,7 +390,10 @@ fn same_inputs_give_bit_identical_poses() {
             ba.translation.to_array().map(f64::to_bits),
             bb.translation.to_array().map(f64::to_bits)
         );
-        assert_eq!(va.map(f64::to_bits), vb.map(f64::to_bits));
+        assert_eq!(
+            va.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            vb.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
     }
 }
 
@@ -479,7 +482,7 @@ fn missing_visual_meshes_are_warnings_with_a_fallback() {
     let cfg = RobotConfig {
         urdf: "arm.urdf".into(),
         drive: Drive::Kinematic,
-        q_start: [0.0; 6],
+        q_start: Some(vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6]),
         ..Default::default()
     };
     let w = RobotWorld::new(&cfg, &dir).unwrap();

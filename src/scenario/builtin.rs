@@ -22,6 +22,8 @@ builtins!(
     "robot-vel22-continuous",
     "robot-accel",
     "robot-vel22-moving-box",
+    "robot-panda-vel22-discrete",
+    "robot-iiwa-foe",
     "scene-floor",
     "robot-detect-moving-box",
     "detect-aligned-lateral",

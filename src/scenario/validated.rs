@@ -95,11 +95,11 @@ pub fn validate(loaded: LoadedScenario) -> Result<ValidatedScenario, InputError>
         sc.robot.validate().map_err(|e| at(e.in_section("robot")))?;
         let model = RobotModel::load(&sc.robot, &loaded.base_dir)
             .map_err(|e| robot_input_error(&loaded, &e))?;
-        model
-            .check_within_limits(&sc.robot.q_start)
+        let q_start = model
+            .start_pose(sc.robot.q_start.as_deref())
             .map_err(|e| robot_input_error(&loaded, &e))?;
         if sc.robot_loop.scene_at_gaze {
-            let axis = model.chain.forward(&sc.robot.q_start).optical_axis();
+            let axis = model.chain.forward(&q_start).optical_axis();
             if axis.z >= -1e-3 {
                 return Err(at(crate::world::looking_down_error()));
             }

@@ -16,6 +16,6 @@ pub use kinematic::{
     affine_eq13, foe_observation, rotate_translation, DepthModel, KinematicConfig, KinematicWorld,
 };
 pub use robot::{
-    looking_down_error, DetectionOutcome, RobotExperiment, RobotLoopConfig, RobotReport,
-    RobotSetup, SetupError,
+    looking_down_error, DetectionOutcome, JointLimitStop, RobotExperiment, RobotLoopConfig,
+    RobotReport, RobotSetup, SetupError,
 };

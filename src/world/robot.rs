@@ -181,10 +181,35 @@ pub struct RobotReport {
     pub max_angular_tracking_error: f64,
     /// Lowest camera height above the floor, m.
     pub min_camera_height: f64,
-    /// Final joint positions.
-    pub final_joints: [f64; 6],
+    /// Final joint positions, chain order.
+    pub final_joints: Vec<f64>,
+    /// Final `world_from_optical` pose of the camera.
+    pub final_camera_pose: Pose,
+    /// When the run stopped on a joint limit: which joint, and where.
+    pub joint_limit: Option<JointLimitStop>,
     /// Detection at the last iteration (when enabled).
     pub detection: Option<DetectionOutcome>,
+}
+
+/// Where a run that reached a joint limit stood: the joint, how far the
+/// camera was from alignment and how much travel each joint had left.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointLimitStop {
+    /// Index of the joint on the chain.
+    pub index: usize,
+    /// Its URDF name.
+    pub joint: String,
+    /// Its position when the run stopped (m or rad).
+    pub position: f64,
+    /// The limit it reached (m or rad).
+    pub limit: f64,
+    /// Angle between the optical axis and the translation then, degrees.
+    pub alignment_deg: f64,
+    /// Simulated time of the stop, s.
+    pub time: f64,
+    /// Travel left to each joint's limits, `[to lower, to upper]` (m or
+    /// rad, ≥ 0), by joint name.
+    pub travel_left: BTreeMap<String, [f64; 2]>,
 }
 
 /// What the detector found at one iteration, against the ground truth.
@@ -225,8 +250,10 @@ pub struct RobotExperiment {
     min_height: f64,
     /// First joint that reached its limit.
     limit_reached: Option<usize>,
+    /// Where the run stood when that happened.
+    limit_stop: Option<JointLimitStop>,
     /// Joint positions at the start of the run (after the arm settled).
-    q_start: [f64; 6],
+    q_start: Vec<f64>,
 }
 
 /// Moves every object of the scene by `offset` (the floor is unbounded in
@@ -293,6 +320,7 @@ impl RobotExperiment {
             max_angular_error: 0.0,
             min_height: f64::INFINITY,
             limit_reached: None,
+            limit_stop: None,
         })
     }
 
@@ -386,10 +414,11 @@ impl RobotExperiment {
     pub fn restart_arm(&mut self) -> Result<(), RobotError> {
         self.rotation = PanTilt::ZERO;
         self.limit_reached = None;
+        self.limit_stop = None;
         self.min_height = f64::INFINITY;
         self.max_linear_error = 0.0;
         self.max_angular_error = 0.0;
-        self.arm.set_joint_positions(self.q_start)
+        self.arm.set_joint_positions(&self.q_start)
     }
 
     /// Folds one drive step's report into the run's figures. The first
@@ -399,8 +428,9 @@ impl RobotExperiment {
         self.max_linear_error = self.max_linear_error.max(rep.mean_linear_error);
         self.max_angular_error = self.max_angular_error.max(rep.mean_angular_error);
         self.min_height = self.min_height.min(rep.min_camera_height);
-        if let Some(j) = rep.limit_reached {
-            self.limit_reached.get_or_insert(j);
+        if let (Some(j), None) = (rep.limit_reached, self.limit_reached) {
+            self.limit_reached = Some(j);
+            self.limit_stop = Some(self.limit_stop_at(j));
         }
     }
 
@@ -442,6 +472,35 @@ impl RobotExperiment {
         })
     }
 
+    /// The joint-limit record of joint `j` now (once per run).
+    fn limit_stop_at(&self, j: usize) -> JointLimitStop {
+        let q = self.arm.joint_positions();
+        let limits = self.arm.joint_limits();
+        let names = self.arm.joint_names();
+        let pose = self.arm.camera_pose();
+        let axis = pose.optical_axis();
+        let dir = self.velocity.normalize_or_zero();
+        let alignment_deg = axis.dot(dir).clamp(-1.0, 1.0).acos().to_degrees();
+        let (lo, hi) = limits[j];
+        JointLimitStop {
+            index: j,
+            joint: names[j].clone(),
+            position: q[j],
+            limit: if (q[j] - lo).abs() < (hi - q[j]).abs() {
+                lo
+            } else {
+                hi
+            },
+            alignment_deg,
+            time: self.arm.time(),
+            travel_left: names
+                .iter()
+                .zip(q.iter().zip(limits))
+                .map(|(n, (&qk, &(lo, hi)))| (n.clone(), [(qk - lo).max(0.0), (hi - qk).max(0.0)]))
+                .collect(),
+        }
+    }
+
     /// The robot world's figures of the run so far.
     pub fn report(&self) -> RobotReport {
         RobotReport {
@@ -449,6 +508,8 @@ impl RobotExperiment {
             max_angular_tracking_error: self.max_angular_error,
             min_camera_height: self.min_height,
             final_joints: self.arm.joint_positions(),
+            final_camera_pose: self.arm.camera_pose(),
+            joint_limit: self.limit_stop.clone(),
             detection: self.last_detection(),
         }
     }
@@ -532,6 +593,22 @@ impl World for RobotExperiment {
             serde_json::json!(r.min_camera_height),
         );
         extra.insert("final_joints".into(), serde_json::json!(r.final_joints));
+        let p = &r.final_camera_pose;
+        let q = p.rotation;
+        extra.insert(
+            "final_camera_pose".into(),
+            serde_json::json!({
+                "position": p.translation.to_array(),
+                "quat_xyzw": [q.x, q.y, q.z, q.w],
+            }),
+        );
+        extra.insert(
+            "joint_names".into(),
+            serde_json::json!(self.arm.joint_names()),
+        );
+        if let Some(stop) = &r.joint_limit {
+            extra.insert("joint_limit".into(), serde_json::json!(stop));
+        }
         if let Some(d) = &r.detection {
             extra.insert(
                 "detection".into(),

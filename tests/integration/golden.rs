@@ -6,7 +6,10 @@
 //! `robot-accel`, `robot-detect-moving-box` and `robot-vel20-continuous`
 //! were rewritten when the renderer kept the extrapolated shade of edge
 //! pixels a gray level (issue 14's property tests found shades far out of
-//! range; a few pixels of these runs had one).
+//! range; a few pixels of these runs had one). Every robot scenario's was
+//! rewritten in issue 11, when the arm started re-solving its joint
+//! velocities at every physics sub-step (final angles moved by at most
+//! 0.09°, see robot.rs's pins); the kinematic ones did not change.
 
 use crate::common::tmpdir;
 use dynservo::run::{run_scenario, RunOptions};
@@ -23,7 +26,7 @@ fn golden(name: &str) -> Vec<u8> {
 fn every_builtin_gives_its_golden_csv() {
     let d = tmpdir("golden-lib");
     let names = dynservo::scenario::builtin::names();
-    assert_eq!(names.len(), 17, "a new built-in needs its golden CSV");
+    assert_eq!(names.len(), 19, "a new built-in needs its golden CSV");
     for name in names {
         let loaded = dynservo::scenario::load(name).unwrap();
         let opts = RunOptions {

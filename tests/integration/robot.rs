@@ -147,7 +147,11 @@ fn bad_robot_inputs_are_clear_errors() {
         &d,
         "five.toml",
         "urdf = \"five.urdf\"",
-        &["five.urdf", "exactly 6 actuated joints"],
+        &[
+            "five.urdf",
+            "has 5 actuated joint(s), at least 6 are needed",
+            "joint2_y (prismatic)",
+        ],
     );
     // Start pose outside the joint limits: located in the scenario file.
     let p = d.join("limits.toml");
@@ -223,38 +227,50 @@ fn render_and_estimate_commands() {
     assert_eq!(out.status.code(), Some(2));
 }
 
-/// Regression pins of every robot scenario's final angle. The values are
-/// the `final_angle_deg` of `dynservo run NAME --json` at commit b764ede
-/// (before the control-loop redesign; the redesign reproduces them to the
-/// last bit, see golden.rs), except `robot-vel20-continuous` and
-/// `robot-accel`, re-pinned when the renderer kept the extrapolated shade
-/// of edge pixels a gray level (a few pixels of their runs were out of
-/// range; issue 14's property tests). Physics, rendering and estimation are
-/// deterministic, so the tolerance is relative (0.1% of the value): it
-/// absorbs last-digit differences between optimisation levels, not a change
-/// of behaviour.
+/// Regression pins of every robot scenario's final angle. The AFMA6 values
+/// are the `final_angle_deg` of `dynservo run NAME --json` since issue 11,
+/// when the joint velocities started being re-solved from the Jacobian at
+/// every physics sub-step instead of once per control period. Against the
+/// pre-redesign pins (commit b764ede, reproduced to the last bit until
+/// then) they moved by −0.021° (robot-foe), −0.005° (vel20/vel22
+/// discrete), +0.008° (vel20 continuous), −0.001° (accel), +0.010°
+/// (moving box) and +0.090° (vel22 continuous, which does not converge in
+/// either version). The Panda and iiwa pins are their first runs. Physics,
+/// rendering and estimation are deterministic, so the tolerance is
+/// relative (0.1% of the value): it absorbs last-digit differences between
+/// optimisation levels, not a change of behaviour.
 #[test]
 fn robot_final_angles_are_pinned() {
-    let pins: [(&str, f64, &str); 7] = [
-        ("robot-foe", 0.285_175_322_638_822_4, "converged"),
-        ("robot-vel20-discrete", 0.226_675_584_847_006_3, "converged"),
-        ("robot-vel22-discrete", 0.226_675_584_847_006_3, "converged"),
+    let pins: [(&str, f64, &str); 9] = [
+        ("robot-foe", 0.264_424_870_780_067_27, "converged"),
         (
-            "robot-vel20-continuous",
-            0.158_094_620_034_852_45,
+            "robot-vel20-discrete",
+            0.221_226_957_429_019_46,
             "converged",
         ),
         (
+            "robot-vel22-discrete",
+            0.221_226_957_429_019_46,
+            "converged",
+        ),
+        ("robot-vel20-continuous", 0.165978251522663, "converged"),
+        (
             "robot-vel22-continuous",
-            0.589_039_917_396_793_3,
+            0.6789804878970184,
             "max_iterations",
         ),
-        ("robot-accel", 43.981_286_067_705_98, "fixation"),
+        ("robot-accel", 43.980087219509045, "fixation"),
         (
             "robot-vel22-moving-box",
-            0.679_447_148_286_773_9,
+            0.6897064873496904,
             "max_iterations",
         ),
+        (
+            "robot-panda-vel22-discrete",
+            0.20196307029797425,
+            "converged",
+        ),
+        ("robot-iiwa-foe", 0.3305975685394172, "converged"),
     ];
     for (name, angle, status) in pins {
         let d = tmpdir(&format!("pin-{name}"));
