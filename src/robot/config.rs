@@ -103,6 +103,15 @@ pub struct RobotConfig {
     /// Gain of the joint-limit avoidance term projected on the null space
     /// of the camera task (N > 6 joints only), rad/s at a limit (default 0.5).
     pub null_space_gain: f64,
+    /// Whether, while a command is applied, the rotation about the optical
+    /// axis is left free when the arm is near a singularity or a joint is
+    /// in the last 10% of its range (default true). The laws command pan
+    /// and tilt only (A, B); freeing C turns a six-joint arm into a
+    /// redundant one for the task, and that freedom keeps the joints off
+    /// their limits. A pan-tilt-roll wrist otherwise has to swing its pan
+    /// and roll by up to 180° to look past the vertical with C = 0. Never
+    /// during an image pair: the estimators assume C = 0 there.
+    pub free_roll: bool,
     /// Largest damping λ of the damped least-squares inverse, reached at a
     /// singularity (default 0.05).
     pub pinv_damping: f64,
@@ -144,6 +153,7 @@ impl Default for RobotConfig {
             motor_kp: None,
             motor_kd: None,
             null_space_gain: 0.5,
+            free_roll: true,
             pinv_damping: 0.05,
             pinv_threshold: 0.05,
             gravity: true,

@@ -40,6 +40,18 @@ impl DampedInverse {
     /// operator that returns zeros, with `σ_min = 0` (never NaN). A square
     /// Jacobian is factored by its SVD, `J⁺ = V diag(σᵢ/(σᵢ² + λ²)) Uᵀ`.
     pub fn new(jac: &Matrix6xX<f64>, lambda_max: f64, eps: f64) -> Self {
+        Self::with_task_rows(jac, lambda_max, eps, false)
+    }
+
+    /// As [`Self::new`] for a task with fewer than six rows, given as a
+    /// Jacobian whose unused rows are zero: the exactly-zero singular
+    /// values those rows leave are not the task's (they are left out of
+    /// `σ_min` and of the damping rule, and their modes get no inverse).
+    pub fn for_reduced_task(jac: &Matrix6xX<f64>, lambda_max: f64, eps: f64) -> Self {
+        Self::with_task_rows(jac, lambda_max, eps, true)
+    }
+
+    fn with_task_rows(jac: &Matrix6xX<f64>, lambda_max: f64, eps: f64, reduced: bool) -> Self {
         let zero = Self {
             u: Matrix6::identity(),
             vt: None,
@@ -50,7 +62,7 @@ impl DampedInverse {
         if jac.ncols() == 0 || !jac.iter().all(|v| v.is_finite()) {
             return zero;
         }
-        if jac.ncols() == 6 {
+        if jac.ncols() == 6 && !reduced {
             let square = Matrix6::from_fn(|r, c| jac[(r, c)]);
             let svd = square.svd(true, true);
             let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
@@ -83,15 +95,25 @@ impl DampedInverse {
         }
         let eig = SymmetricEigen::new(jjt);
         let s2 = eig.eigenvalues.map(|e| e.max(0.0));
-        let sigma_min = if jac.ncols() < 6 {
+        // A reduced task's zero rows leave exactly-zero modes (to rounding).
+        let floor = if reduced {
+            1e-12 * s2.max().max(1e-300)
+        } else {
+            -1.0
+        };
+        let sigma_min = if jac.ncols() < 6 && !reduced {
             0.0
         } else {
-            s2.min().sqrt()
+            s2.iter()
+                .filter(|&&v| v > floor)
+                .fold(f64::INFINITY, |m, &v| m.min(v))
+                .min(s2.max())
+                .sqrt()
         };
         let lambda2 = damping2(sigma_min, lambda_max, eps);
         let inv = s2.map(|s| {
             let d = s + lambda2;
-            if d > 1e-300 {
+            if s > floor && d > 1e-300 {
                 1.0 / d
             } else {
                 0.0

@@ -57,7 +57,9 @@ pub struct StepReport {
     pub max_angular_error: f64,
     /// `|Δp/duration − v_commanded|` over the whole step (m/s).
     pub mean_linear_error: f64,
-    /// `|log(R₀ᵀR₁)/duration − ω_commanded|` over the whole step (rad/s).
+    /// `|log(R₀ᵀR₁)/duration − ω_commanded|` over the whole step (rad/s;
+    /// without its z component when the free roll is allowed, see
+    /// `[robot] free_roll`).
     pub mean_angular_error: f64,
     /// Smallest factor applied to the joint velocities over the step to
     /// respect the limits (1 = none).
@@ -105,6 +107,9 @@ pub struct RobotWorld {
     /// Motor velocity gain of each actuated joint, 1/s.
     kd: Vec<f64>,
     null_space_gain: f64,
+    free_roll: bool,
+    /// Whether the current steps may use the free roll (off during pairs).
+    free_roll_now: bool,
     physics_dt: f64,
     pinv_damping: f64,
     pinv_threshold: f64,
@@ -122,6 +127,45 @@ pub struct RobotWorld {
     time: f64,
     scratch: Scratch,
     pub(crate) props: Props,
+}
+
+/// Fraction of its half-range from the middle beyond which a joint counts
+/// as near its limit.
+const LIMIT_ZONE: f64 = 0.8;
+
+/// Whether any joint with finite limits is beyond `zone` of its half-range.
+fn near_limits(q: &[f64], limits: &[(f64, f64)], zone: f64) -> bool {
+    q.iter().zip(limits).any(|(&qi, &(lo, hi))| {
+        let half = 0.5 * (hi - lo);
+        lo.is_finite()
+            && hi.is_finite()
+            && half > 0.0
+            && ((qi - 0.5 * (hi + lo)) / half).abs() > zone
+    })
+}
+
+/// The limit-avoidance velocity active only beyond `zone`: zero inside it,
+/// rising linearly to `gain` (towards the middle) at the limit.
+fn limit_zone_avoidance(
+    q: &[f64],
+    limits: &[(f64, f64)],
+    zone: f64,
+    gain: f64,
+    z: &mut DVector<f64>,
+) {
+    if z.len() != q.len() {
+        *z = DVector::zeros(q.len());
+    }
+    for (i, (&qi, &(lo, hi))) in q.iter().zip(limits).enumerate() {
+        let half = 0.5 * (hi - lo);
+        z[i] = 0.0;
+        if lo.is_finite() && hi.is_finite() && half > 0.0 {
+            let d = (qi - 0.5 * (hi + lo)) / half;
+            if d.abs() > zone {
+                z[i] = -gain * d.signum() * (d.abs() - zone) / (1.0 - zone);
+            }
+        }
+    }
 }
 
 /// The motor position gain of a Cartesian arm, 1/s² (a 180 rad/s natural
@@ -324,6 +368,8 @@ impl RobotWorld {
             kp: vec![default_kp; n],
             kd: vec![2.0 * default_kp.sqrt(); n],
             null_space_gain: cfg.null_space_gain,
+            free_roll: cfg.free_roll,
+            free_roll_now: true,
             physics_dt: cfg.physics_dt,
             pinv_damping: cfg.pinv_damping,
             pinv_threshold: cfg.pinv_threshold,
@@ -470,6 +516,13 @@ impl RobotWorld {
             self.set_motors_zero();
         }
         Ok(())
+    }
+
+    /// Allows or forbids, for the next steps, the free rotation about the
+    /// optical axis of `[robot] free_roll` (the robot world forbids it
+    /// while it takes an image pair).
+    pub fn allow_free_roll(&mut self, allow: bool) {
+        self.free_roll_now = allow;
     }
 
     /// Number of actuated joints on the camera chain.
@@ -640,12 +693,30 @@ impl RobotWorld {
     fn resolve(&self, x: &Vector6<f64>, s: &mut Scratch) -> f64 {
         self.camera_jacobian_into(&mut s.jac);
         let inv = DampedInverse::new(&s.jac, self.pinv_damping, self.pinv_threshold);
-        inv.apply(&s.jac, x, &mut s.qdot);
+        let sigma = inv.sigma_min();
         if self.dof() > 6 && self.null_space_gain > 0.0 {
+            inv.apply(&s.jac, x, &mut s.qdot);
             limit_avoidance(&self.q, &self.limits, self.null_space_gain, &mut s.z);
             inv.add_null_space(&s.jac, &s.z, &mut s.qdot, &mut s.tmp);
+            return sigma;
         }
-        inv.sigma_min()
+        let free = self.free_roll && self.free_roll_now && x[5] == 0.0;
+        if free && (sigma < self.pinv_threshold || near_limits(&self.q, &self.limits, LIMIT_ZONE)) {
+            // Rotation about the optical axis is free (the laws command A,
+            // B only): drop the ω_z row, and use the freedom it leaves to
+            // keep the joints off their limits.
+            for c in 0..s.jac.ncols() {
+                s.jac[(5, c)] = 0.0;
+            }
+            let inv5 =
+                DampedInverse::for_reduced_task(&s.jac, self.pinv_damping, self.pinv_threshold);
+            inv5.apply(&s.jac, x, &mut s.qdot);
+            limit_zone_avoidance(&self.q, &self.limits, LIMIT_ZONE, 0.5, &mut s.z);
+            inv5.add_null_space(&s.jac, &s.z, &mut s.qdot, &mut s.tmp);
+            return sigma;
+        }
+        inv.apply(&s.jac, x, &mut s.qdot);
+        sigma
     }
 
     /// Applies `twist` for `duration` seconds in physics sub-steps of at most
@@ -672,6 +743,9 @@ impl RobotWorld {
         let v_cmd = DVec3::from_array(twist.linear_world);
         let w_cmd = DVec3::from_array(twist.angular_camera);
 
+        // With the free roll the task leaves ω_z to the arm: it is no error.
+        let roll_free = self.free_roll && self.free_roll_now && x[5] == 0.0;
+        let free_z = |w: DVec3| if roll_free { DVec3::new(w.x, w.y, 0.0) } else { w };
         let start = self.camera_pose();
         let mut prev = start;
         let mut report = StepReport {
@@ -707,13 +781,13 @@ impl RobotWorld {
             let pose = self.camera_pose();
             let (v, w) = achieved_twist(&prev, &pose, h);
             report.max_linear_error = report.max_linear_error.max((v - v_cmd).length());
-            report.max_angular_error = report.max_angular_error.max((w - w_cmd).length());
+            report.max_angular_error = report.max_angular_error.max(free_z(w - w_cmd).length());
             report.min_camera_height = report.min_camera_height.min(pose.translation.z);
             prev = pose;
         }
         let (v, w) = achieved_twist(&start, &prev, duration);
         report.mean_linear_error = (v - v_cmd).length();
-        report.mean_angular_error = (w - w_cmd).length();
+        report.mean_angular_error = free_z(w - w_cmd).length();
         self.physics.integration_parameters.dt = self.physics_dt as Real;
         self.scratch = scratch;
         Ok(report)

@@ -96,7 +96,13 @@ fn any_six_dof_urdf_with_a_camera_link_works() {
 
 #[test]
 fn kinematic_drive_produces_the_commanded_twist() {
-    let mut w = world(Drive::Kinematic);
+    // Without the free roll (which, near a limit, leaves ω_z to the arm).
+    let cfg = RobotConfig {
+        drive: Drive::Kinematic,
+        free_roll: false,
+        ..Default::default()
+    };
+    let mut w = RobotWorld::new(&cfg, Path::new(".")).unwrap();
     let mut rng = SplitMix(11);
     let twists = [
         CameraTwist {

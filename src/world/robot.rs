@@ -534,7 +534,10 @@ impl World for RobotExperiment {
         }
         let t0 = self.arm.time();
         let pose0 = self.render(0).map_err(failed)?;
-        self.step(present, self.run.frame_interval)?;
+        self.arm.allow_free_roll(false);
+        let pair = self.step(present, self.run.frame_interval);
+        self.arm.allow_free_roll(true);
+        pair?;
         self.render(1).map_err(failed)?;
         let [f0, f1] = &self.frames;
         let est = self

@@ -7,9 +7,9 @@
 //! were rewritten when the renderer kept the extrapolated shade of edge
 //! pixels a gray level (issue 14's property tests found shades far out of
 //! range; a few pixels of these runs had one). Every robot scenario's was
-//! rewritten in issue 11, when the arm started re-solving its joint
-//! velocities at every physics sub-step (final angles moved by at most
-//! 0.09°, see robot.rs's pins); the kinematic ones did not change.
+//! rewritten in issue 11 (the arm re-solves its joint velocities at every
+//! physics sub-step, and the AFMA6 law scenarios got a start with room for
+//! random starts; see robot.rs's pins); the kinematic ones did not change.
 
 use crate::common::tmpdir;
 use dynservo::run::{run_scenario, RunOptions};

@@ -2,6 +2,7 @@
 //! extra binary expensive to link).
 
 mod alloc;
+mod arms;
 mod cli_errors;
 mod common;
 mod detection;

@@ -227,36 +227,29 @@ fn render_and_estimate_commands() {
     assert_eq!(out.status.code(), Some(2));
 }
 
-/// Regression pins of every robot scenario's final angle. The AFMA6 values
-/// are the `final_angle_deg` of `dynservo run NAME --json` since issue 11,
-/// when the joint velocities started being re-solved from the Jacobian at
-/// every physics sub-step instead of once per control period. Against the
-/// pre-redesign pins (commit b764ede, reproduced to the last bit until
-/// then) they moved by −0.021° (robot-foe), −0.005° (vel20/vel22
-/// discrete), +0.008° (vel20 continuous), −0.001° (accel), +0.010°
-/// (moving box) and +0.090° (vel22 continuous, which does not converge in
-/// either version). The Panda and iiwa pins are their first runs. Physics,
-/// rendering and estimation are deterministic, so the tolerance is
-/// relative (0.1% of the value): it absorbs last-digit differences between
-/// optimisation levels, not a change of behaviour.
+/// Regression pins of every robot scenario's final angle, the
+/// `final_angle_deg` of `dynservo run NAME --json` since issue 11. That
+/// issue changed the AFMA6 runs on purpose: the joint velocities are
+/// re-solved at every physics sub-step; the five law scenarios start with
+/// the gantry at the back of its x travel and the top of its z travel
+/// (camera 1.40 m up instead of 1.25 m) so that random starts up to 40° off
+/// have the room they need; the discrete ones stop once converged (up to
+/// 100 iterations); Eq. 20 continuous takes λ = 0.021 (λτc ≈ 2/3 at the new
+/// height). The scenarios whose start did not change (accel, moving box)
+/// moved by at most 0.01°. The Panda and iiwa pins are their first runs.
+/// Physics, rendering and estimation are deterministic, so the tolerance
+/// is relative (0.1% of the value): it absorbs last-digit differences
+/// between optimisation levels, not a change of behaviour.
 #[test]
 fn robot_final_angles_are_pinned() {
     let pins: [(&str, f64, &str); 9] = [
-        ("robot-foe", 0.264_424_870_780_067_27, "converged"),
-        (
-            "robot-vel20-discrete",
-            0.221_226_957_429_019_46,
-            "converged",
-        ),
-        (
-            "robot-vel22-discrete",
-            0.221_226_957_429_019_46,
-            "converged",
-        ),
-        ("robot-vel20-continuous", 0.165978251522663, "converged"),
+        ("robot-foe", 0.3633280878547212, "converged"),
+        ("robot-vel20-discrete", 0.2786710479512524, "converged"),
+        ("robot-vel22-discrete", 0.2786710479512524, "converged"),
+        ("robot-vel20-continuous", 0.20818030368594365, "converged"),
         (
             "robot-vel22-continuous",
-            0.6789804878970184,
+            0.4643717287138004,
             "max_iterations",
         ),
         ("robot-accel", 43.980087219509045, "fixation"),
