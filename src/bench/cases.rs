@@ -130,32 +130,41 @@ fn detection_cases(out: &mut Vec<Case>) -> Result<(), String> {
     Ok(())
 }
 
+/// One closed-loop iteration of a robot scenario: the AFMA6 (target 1 ms)
+/// and the seven-joint Panda (target: at most 1.5× the AFMA6 row of the
+/// same run, issue 11; compared in docs/PERFORMANCE.md).
 fn robot_cases(out: &mut Vec<Case>) -> Result<(), String> {
-    let loaded = setup("scenario", crate::scenario::load("robot-vel22-discrete"))?;
-    let (v, world) = setup("scenario", crate::run::prepare(loaded))?;
-    let crate::run::BuiltWorld::Robot(mut exp) = world else {
-        return Err("robot-vel22-discrete is not a robot scenario".into());
-    };
-    let k = v.camera();
-    let mut lp = crate::servo::ControlLoop::new(v.law(), &v.scenario().control);
-    let mut i = 0;
-    out.push(Case {
-        group: "robot",
-        name: "closed-loop iteration (2 renders, estimate, law, physics)".into(),
-        size: Some((k.width, k.height)),
-        target_ms: Some(1.0),
-        run: Box::new(move || {
-            // Back to the start pose every 40 ticks, before the camera
-            // reaches the floor (cheap: rebuilding the experiment would bake
-            // its textures inside the timed call).
-            if i % 40 == 0 && i > 0 {
-                ok(exp.restart_arm())?;
-                lp.restart();
-            }
-            i += 1;
-            ok(lp.tick(exp.as_mut(), &mut ()))
-        }),
-    });
+    for (scenario, label, target) in [
+        ("robot-vel22-discrete", "AFMA6", Some(1.0)),
+        ("robot-panda-vel22-discrete", "Panda", None),
+    ] {
+        let loaded = setup("scenario", crate::scenario::load(scenario))?;
+        let (v, world) = setup("scenario", crate::run::prepare(loaded))?;
+        let crate::run::BuiltWorld::Robot(mut exp) = world else {
+            return Err(format!("{scenario} is not a robot scenario"));
+        };
+        let k = v.camera();
+        let mut lp = crate::servo::ControlLoop::new(v.law(), &v.scenario().control);
+        let mut i = 0;
+        out.push(Case {
+            group: "robot",
+            name: format!("{label} closed-loop iteration (2 renders, estimate, law, physics)"),
+            size: Some((k.width, k.height)),
+            target_ms: target,
+            run: Box::new(move || {
+                // Back to the start pose every 40 ticks, before the camera
+                // reaches the floor or the arm the end of its reach (cheap:
+                // rebuilding the experiment would bake its textures inside
+                // the timed call).
+                if i % 40 == 0 && i > 0 {
+                    ok(exp.restart_arm())?;
+                    lp.restart();
+                }
+                i += 1;
+                ok(lp.tick(exp.as_mut(), &mut ()))
+            }),
+        });
+    }
     Ok(())
 }
 

@@ -400,4 +400,49 @@ endsolid t
         let err = VisualMesh::from_bytes(b"\x00\x01garbage", "g.dae", [1.0; 3]).unwrap_err();
         assert!(err.contains("g.dae"), "{err}");
     }
+
+    #[test]
+    fn obj_files_bring_their_mtl_colour_and_stl_may_be_binary() {
+        let dir = std::env::temp_dir().join(format!("dynservo-obj-mtl-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("red.mtl"), "newmtl red\nKd 0.8 0.1 0.2\n").unwrap();
+        std::fs::write(
+            dir.join("q.obj"),
+            "mtllib red.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nusemtl red\nf 1 2 3\n",
+        )
+        .unwrap();
+        let m = VisualMesh::from_file(&dir.join("q.obj"), [1.0; 3]).unwrap();
+        let c = m.rgba.unwrap();
+        assert!(
+            (c[0] - 0.8).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6 && (c[2] - 0.2).abs() < 1e-6,
+            "{c:?}"
+        );
+        // Binary STL: 80-byte header, a count, 50 bytes a triangle.
+        let mut stl = vec![0u8; 80];
+        stl.extend_from_slice(&1u32.to_le_bytes());
+        for v in [
+            [0.0f32, 0.0, 1.0],
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ] {
+            for x in v {
+                stl.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        stl.extend_from_slice(&[0, 0]);
+        std::fs::write(dir.join("b.stl"), &stl).unwrap();
+        let b = VisualMesh::from_file(&dir.join("b.stl"), [2.0; 3]).unwrap();
+        assert_eq!(b.triangles.len(), 1);
+        assert!(b.positions.iter().any(|p| p[0] == 2.0));
+        assert!(b.rgba.is_none());
+        // An embedded robot's mesh, through its own reader (OBJ + MTL).
+        let panda = VisualMesh::from_file(
+            std::path::Path::new("builtin:panda/meshes/visual/link1.obj"),
+            [1.0; 3],
+        )
+        .unwrap();
+        assert!(panda.triangles.len() > 1000 && panda.rgba.is_some());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

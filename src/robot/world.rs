@@ -745,7 +745,13 @@ impl RobotWorld {
 
         // With the free roll the task leaves ω_z to the arm: it is no error.
         let roll_free = self.free_roll && self.free_roll_now && x[5] == 0.0;
-        let free_z = |w: DVec3| if roll_free { DVec3::new(w.x, w.y, 0.0) } else { w };
+        let free_z = |w: DVec3| {
+            if roll_free {
+                DVec3::new(w.x, w.y, 0.0)
+            } else {
+                w
+            }
+        };
         let start = self.camera_pose();
         let mut prev = start;
         let mut report = StepReport {

@@ -482,8 +482,16 @@ fn missing_visual_meshes_are_warnings_with_a_fallback() {
             "shown",
             &format!("<visual>{}</visual>", mesh("meshes/present.stl")),
         ),
+        link(
+            "collada",
+            &format!(
+                "<visual>{}</visual><collision><geometry><sphere radius=\"0.04\"/></geometry></collision>",
+                mesh("meshes/present.dae")
+            ),
+        ),
     ]
     .concat();
+    std::fs::write(dir.join("meshes/present.dae"), b"<COLLADA/>").unwrap();
     std::fs::write(dir.join("arm.urdf"), urdf6(&extra, "revolute")).unwrap();
     let cfg = RobotConfig {
         urdf: "arm.urdf".into(),
@@ -493,7 +501,15 @@ fn missing_visual_meshes_are_warnings_with_a_fallback() {
     };
     let w = RobotWorld::new(&cfg, &dir).unwrap();
     let warnings = w.warnings();
-    assert_eq!(warnings.len(), 3, "{warnings:?}");
+    assert_eq!(warnings.len(), 4, "{warnings:?}");
+    // COLLADA is not read: a warning, and the collision shape instead.
+    assert!(
+        warnings[3].starts_with(
+            "link `collada`: visual mesh `meshes/present.dae` is COLLADA (.dae), which is not read"
+        ) && warnings[3].ends_with("; using its collision shape"),
+        "{}",
+        warnings[3]
+    );
     let abs = std::path::absolute(&dir).unwrap();
     assert_eq!(
         warnings[0],
@@ -540,6 +556,10 @@ fn missing_visual_meshes_are_warnings_with_a_fallback() {
             v[0].shape
         );
     }
+    assert_eq!(
+        visuals("collada")[0].shape,
+        VisualShape::Sphere { radius: 0.04 }
+    );
     // The built-in arm has no meshes: nothing to warn about.
     assert!(world(Drive::Kinematic).warnings().is_empty());
     std::fs::remove_dir_all(&dir).ok();

@@ -153,6 +153,71 @@ fn bad_robot_inputs_are_clear_errors() {
             "joint2_y (prismatic)",
         ],
     );
+    // A `hold` naming a joint on the camera chain, and a `q_start` of the
+    // wrong length: located at their keys, the chain named.
+    robot_bad(
+        &d,
+        "hold.toml",
+        "hold = { joint2_y = 0.1 }",
+        &[
+            "hold.toml:10:",
+            "robot.hold.joint2_y",
+            "is on the camera chain",
+        ],
+    );
+    let p = d.join("length.toml");
+    std::fs::write(
+        &p,
+        ROBOT
+            .replace("URDF_LINE", "")
+            .replace("1.047, 0.0]", "1.047]"),
+    )
+    .unwrap();
+    let out = dynservo(&["run", p.to_str().unwrap()], &d);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("length.toml:11:")
+            && err.contains("robot.q_start")
+            && err.contains("q_start has 5 entries, the chain has 6 actuated joints: joint1_x, joint2_y, joint3_z, joint4_pan, joint5_tilt, joint6_roll"),
+        "{err}"
+    );
+    // The Panda straight from its vendored file (seven arm joints, two
+    // fingers off the chain) validates; with the AFMA6's six-entry start
+    // it is told the chain it has.
+    let panda = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/robots/franka_panda/panda.urdf"
+    );
+    let p = d.join("panda.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "[scenario]\nname = \"p\"\nworld = \"robot\"\n[law]\nname = \"vel22\"\nlambda = 1.0\n[robot]\nurdf = \"{panda}\"\ncamera_link = \"panda_link8\"\nbase_xyz = [0.0, 0.0, 0.5]\nq_start = [-0.3536, -0.7537, 0.1568, -1.8997, 0.2128, 1.6699, 1.3951]\n"
+        ),
+    )
+    .unwrap();
+    let out = dynservo(&["validate", p.to_str().unwrap()], &d);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(
+        &p,
+        std::fs::read_to_string(&p).unwrap().replace(
+            "q_start = [-0.3536, -0.7537, 0.1568, -1.8997, 0.2128, 1.6699, 1.3951]",
+            "q_start = [-0.3, 0.0, 0.3, 0.0, 1.047, 0.0]",
+        ),
+    )
+    .unwrap();
+    let out = dynservo(&["validate", p.to_str().unwrap()], &d);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("panda_joint1, panda_joint2") && err.contains("panda.toml:11:"),
+        "{err}"
+    );
     // Start pose outside the joint limits: located in the scenario file.
     let p = d.join("limits.toml");
     std::fs::write(

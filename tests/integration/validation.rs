@@ -151,4 +151,44 @@ fn joint_limit_is_provoked_and_reported() {
     assert_eq!(j["converged"], false, "{j}");
     let q0 = j["final_joints"][0].as_f64().unwrap();
     assert!((q0 - 0.6001).abs() < 0.01, "joint 0 at {q0}: {j}");
+    // The JSON says which joint, how far from alignment the camera was and
+    // how much travel each joint had left.
+    let lim = &j["joint_limit"];
+    assert_eq!(lim["joint"], "joint1_x", "{j}");
+    assert_eq!(lim["index"], 0, "{j}");
+    assert_eq!(lim["limit"], 0.6001, "{j}");
+    let a = lim["alignment_deg"].as_f64().unwrap();
+    assert!(a > 10.0 && a < 40.0, "{j}");
+    let left = &lim["travel_left"]["joint1_x"];
+    assert!(left[1].as_f64().unwrap() < 0.01, "{j}");
+    assert!(left[0].as_f64().unwrap() > 1.3, "{j}");
+    assert!(
+        lim["travel_left"]["joint5_tilt"][0].as_f64().unwrap() > 1.0,
+        "{j}"
+    );
+    // final_camera_pose is the chain's forward kinematics of final_joints.
+    let model = dynservo::robot::RobotModel::load(
+        &dynservo::robot::RobotConfig::default(),
+        std::path::Path::new("."),
+    )
+    .unwrap();
+    let q: Vec<f64> = j["final_joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let p = model.chain.forward(&q);
+    let pos = &j["final_camera_pose"]["position"];
+    let quat = &j["final_camera_pose"]["quat_xyzw"];
+    for i in 0..3 {
+        assert!(
+            (pos[i].as_f64().unwrap() - p.translation[i]).abs() < 1e-9,
+            "{j}"
+        );
+    }
+    let qx = [p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w];
+    for i in 0..4 {
+        assert!((quat[i].as_f64().unwrap() - qx[i]).abs() < 1e-9, "{j}");
+    }
 }
