@@ -169,34 +169,50 @@ fn robot_cases(out: &mut Vec<Case>) -> Result<(), String> {
 }
 
 /// One 0.1 s control period of the arm alone (12 physics steps at 120 Hz,
-/// the commanded twist alternating in sign so that the arm stays put).
+/// the commanded twist alternating in sign so that the arm stays put), for
+/// the AFMA6 (both drives) and the Panda (motor drive).
 fn physics_cases(out: &mut Vec<Case>) -> Result<(), String> {
-    let loaded = setup("scenario", crate::scenario::load("robot-vel22-discrete"))?;
-    let sc = loaded.scenario.clone();
-    for drive in [crate::robot::Drive::Motor, crate::robot::Drive::Kinematic] {
-        let cfg = crate::robot::RobotConfig {
-            drive,
-            ..sc.robot.clone()
-        };
-        let mut w = setup(
-            "robot",
-            crate::robot::RobotWorld::new(&cfg, &loaded.base_dir),
-        )?;
-        let mut sign = 1.0;
-        out.push(Case {
-            group: "robot",
-            name: format!("{drive:?} drive: one 0.1 s control period (12 physics steps)"),
-            size: None,
-            target_ms: None,
-            run: Box::new(move || {
-                sign = -sign;
-                let twist = crate::robot::CameraTwist {
-                    linear_world: [0.02 * sign, 0.01 * sign, -0.02 * sign],
-                    angular_camera: [0.01 * sign, -0.01 * sign, 0.0],
-                };
-                ok(w.step(twist, 0.1))
-            }),
-        });
+    for (scenario, label, drives) in [
+        (
+            "robot-vel22-discrete",
+            "AFMA6",
+            &[crate::robot::Drive::Motor, crate::robot::Drive::Kinematic][..],
+        ),
+        (
+            "robot-panda-vel22-discrete",
+            "Panda",
+            &[crate::robot::Drive::Motor][..],
+        ),
+    ] {
+        let loaded = setup("scenario", crate::scenario::load(scenario))?;
+        let sc = loaded.scenario.clone();
+        for &drive in drives {
+            let cfg = crate::robot::RobotConfig {
+                drive,
+                ..sc.robot.clone()
+            };
+            let mut w = setup(
+                "robot",
+                crate::robot::RobotWorld::new(&cfg, &loaded.base_dir),
+            )?;
+            let mut sign = 1.0;
+            out.push(Case {
+                group: "robot",
+                name: format!(
+                    "{label} {drive:?} drive: one 0.1 s control period (12 physics steps)"
+                ),
+                size: None,
+                target_ms: None,
+                run: Box::new(move || {
+                    sign = -sign;
+                    let twist = crate::robot::CameraTwist {
+                        linear_world: [0.02 * sign, 0.01 * sign, -0.02 * sign],
+                        angular_camera: [0.01 * sign, -0.01 * sign, 0.0],
+                    };
+                    ok(w.step(twist, 0.1))
+                }),
+            });
+        }
     }
     Ok(())
 }

@@ -358,6 +358,36 @@ impl RobotModel {
         })
     }
 
+    /// The parsed robot with every held joint turned into a fixed joint at
+    /// its held position (its origin composed with the joint's motion), for
+    /// the physics: a held joint has no degree of freedom to drive.
+    pub fn robot_with_held_joints_fixed(&self) -> urdf_rs::Robot {
+        let mut robot = self.robot.clone();
+        for h in &self.held {
+            let Some(j) = robot.joints.iter_mut().find(|j| j.name == h.name) else {
+                continue;
+            };
+            let origin = pose_from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+            let axis = DVec3::from_array(j.axis.xyz.0).normalize_or_zero();
+            let moved = ChainJoint {
+                name: h.name.clone(),
+                kind: h.kind,
+                origin,
+                axis,
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                effort: 0.0,
+                velocity: 0.0,
+            }
+            .transform(h.value);
+            let (yaw, pitch, roll) = moved.rotation.to_euler(glam::EulerRot::ZYX);
+            j.origin.xyz.0 = moved.translation.to_array();
+            j.origin.rpy.0 = [roll, pitch, yaw];
+            j.joint_type = urdf_rs::JointType::Fixed;
+        }
+        robot
+    }
+
     /// Sets the positions of the held joints from `[robot] hold`.
     pub fn set_holds(&mut self, hold: &BTreeMap<String, f64>) -> Result<(), RobotError> {
         for (name, &value) in hold {

@@ -74,7 +74,7 @@ pub struct StepReport {
     pub min_camera_height: f64,
 }
 
-/// One actuated (or held) joint in rapier terms.
+/// One actuated joint in rapier terms.
 #[derive(Debug, Clone, Copy)]
 struct Actuator {
     /// Multibody link id of the joint's child link.
@@ -118,8 +118,6 @@ pub struct RobotWorld {
     multibody: MultibodyIndex,
     camera_mb_link: usize,
     act: Vec<Actuator>,
-    /// Joints off the chain and the position each is held at.
-    held: Vec<(Actuator, f64)>,
     limits: Vec<(f64, f64)>,
     vmax: Vec<f64>,
     /// Kinematic drive: the exact joint state. Motor drive: the reference.
@@ -261,7 +259,10 @@ impl RobotWorld {
             shift: to_rapier_pose(&model.chain.base),
             ..Default::default()
         };
-        let urdf = UrdfRobot::from_robot(&model.robot, options, &model.urdf_dir);
+        // Joints off the chain are held: they enter rapier as fixed joints
+        // at their held positions (no degree of freedom, no motor).
+        let robot = model.robot_with_held_joints_fixed();
+        let urdf = UrdfRobot::from_robot(&robot, options, &model.urdf_dir);
         let urdf_index: Vec<usize> = urdf.links.iter().map(|l| l.urdf_link_index).collect();
         // Kinematic drive also uses dynamic joints, whose coordinates are
         // overwritten after every step: rapier 0.36's solver panics on a
@@ -340,12 +341,6 @@ impl RobotWorld {
                 .ok_or_else(|| internal("actuated joint vanished"))?;
             act.push(actuator(&child, cj.kind)?);
         }
-        let mut held = Vec::with_capacity(model.held.len());
-        for h in &model.held {
-            let child = model.robot.links[h.child_link].name.clone();
-            held.push((actuator(&child, h.kind)?, h.value));
-        }
-
         // The floor: the top face of a large fixed slab at z = 0.
         let floor = physics
             .bodies
@@ -377,7 +372,6 @@ impl RobotWorld {
             multibody,
             camera_mb_link,
             act,
-            held,
             limits,
             vmax,
             q: q_start,
@@ -398,26 +392,12 @@ impl RobotWorld {
                 .map(|k| world.model.chain.actuated_joint(k).effort)
                 .collect();
             let act = world.act.clone();
-            let held = world.held.clone();
-            let hold_gain = world.kp.iter().copied().fold(0.0, f64::max);
             let mb = world.multibody_mut();
             for (a, effort) in act.iter().zip(efforts) {
                 if let Some(l) = mb.link_mut(a.link) {
                     if effort > 0.0 {
                         l.joint.data.set_motor_max_force(a.axis, effort as Real);
                     }
-                }
-            }
-            // Held joints: a stiff position motor at their value, for good.
-            for (a, value) in &held {
-                if let Some(l) = mb.link_mut(a.link) {
-                    l.joint.data.set_motor(
-                        a.axis,
-                        *value as Real,
-                        0.0,
-                        hold_gain as Real,
-                        2.0 * hold_gain.sqrt() as Real,
-                    );
                 }
             }
             world.set_motors_zero();
@@ -453,20 +433,14 @@ impl RobotWorld {
             .expect("the robot multibody exists")
     }
 
-    /// Sets the multibody's joint coordinates to `self.q` (and the held
-    /// joints to their values) and updates the links.
+    /// Sets the multibody's joint coordinates to `self.q` and updates the links.
     fn impose_q(&mut self) {
         let mb = self
             .physics
             .multibody_joints
             .get_multibody_mut(self.multibody)
             .expect("multibody");
-        let targets = self
-            .act
-            .iter()
-            .zip(self.q.iter().copied())
-            .chain(self.held.iter().map(|(a, v)| (a, *v)));
-        for (a, qk) in targets {
+        for (a, &qk) in self.act.iter().zip(&self.q) {
             if let Some(l) = mb.link_mut(a.link) {
                 let cur = l.joint.coords()[a.coord];
                 l.joint.apply_displacement(&[qk as Real - cur]);
@@ -587,20 +561,13 @@ impl RobotWorld {
             .collect()
     }
 
-    /// Positions of the held joints (off the chain) from the physics, with
-    /// their names.
+    /// The held joints (off the chain) and their positions: fixed in the
+    /// physics at these values.
     pub fn held_positions(&self) -> Vec<(String, f64)> {
-        let mb = self.multibody();
         self.model
             .held
             .iter()
-            .zip(&self.held)
-            .map(|(h, (a, _))| {
-                let q = mb
-                    .link(a.link)
-                    .map_or(0.0, |l| l.joint().coords()[a.coord] as f64);
-                (h.name.clone(), q)
-            })
+            .map(|h| (h.name.clone(), h.value))
             .collect()
     }
 
@@ -821,8 +788,7 @@ impl RobotWorld {
         self.time += h;
     }
 
-    /// Sets the multibody's generalized velocities: `qdot` on the chain, 0
-    /// on the held joints.
+    /// Sets the multibody's generalized velocities of the chain to `qdot`.
     fn set_velocities(&mut self, qdot: &DVector<f64>) {
         let mb = self
             .physics
@@ -832,9 +798,6 @@ impl RobotWorld {
         let mut vel = mb.generalized_velocity_mut();
         for (a, v) in self.act.iter().zip(qdot.iter()) {
             vel[a.dof] = *v as Real;
-        }
-        for (a, _) in &self.held {
-            vel[a.dof] = 0.0;
         }
     }
 

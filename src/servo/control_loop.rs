@@ -46,8 +46,9 @@ impl RunOutcome {
 /// 4. the sink receives the tick; the world holds the command for one control
 ///    period ([`World::apply`]);
 /// 5. the run stops when the world stops it ([`World::stop`]) or, with
-///    `stop_when_converged`, after `converged_iterations` ticks below
-///    `converged_deg`.
+///    `stop_when_converged`, as soon as the run would be classified
+///    converged (the angle now and the last `converged_iterations` − 1
+///    observed angles below `converged_deg`).
 ///
 /// Records are kept in a vector reserved for `iterations` ticks: a tick does
 /// not allocate.
@@ -56,7 +57,6 @@ pub struct ControlLoop {
     law: Law,
     cfg: ControlConfig,
     rotation: PanTilt,
-    below: u32,
     records: Vec<TickRecord>,
     stop: Option<RunStatus>,
     done: bool,
@@ -69,7 +69,6 @@ impl ControlLoop {
             law: law.clone(),
             cfg: cfg.clone(),
             rotation: PanTilt::ZERO,
-            below: 0,
             records: Vec::with_capacity(cfg.iterations as usize),
             stop: None,
             done: false,
@@ -97,7 +96,6 @@ impl ControlLoop {
     pub fn restart(&mut self) {
         self.records.clear();
         self.rotation = PanTilt::ZERO;
-        self.below = 0;
         self.done = false;
         self.stop = None;
     }
@@ -164,12 +162,18 @@ impl ControlLoop {
             });
             self.done = true;
         }
-        self.below = if world.truth().angle_deg() < self.cfg.converged_deg {
-            self.below + 1
-        } else {
-            0
-        };
-        if self.cfg.stop_when_converged && self.below >= self.cfg.converged_iterations {
+        // The rule the run is classified by (status::classify): the angle
+        // now and the last n − 1 observed angles below the threshold.
+        let thr = self.cfg.converged_deg;
+        let n = self.cfg.converged_iterations.max(1) as usize;
+        let now = world.truth().angle_deg();
+        let len = self.records.len();
+        let converged = now < thr
+            && len + 1 >= n
+            && self.records[len + 1 - n..]
+                .iter()
+                .all(|r| r.angle_deg < thr);
+        if self.cfg.stop_when_converged && converged {
             self.done = true;
         }
         Ok(self.records.last().expect("just pushed"))

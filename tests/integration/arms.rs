@@ -236,6 +236,10 @@ fn default_gains_track_the_twist_on_every_arm() {
             let r = w.step(still, 0.1).unwrap();
             pair = pair.max(r.mean_angular_error);
         }
+        eprintln!(
+            "{urdf}: worst mean twist error over a period {:.1}% of the command, rotation in the pair {pair:.5} rad/s",
+            100.0 * rot
+        );
         assert!(
             rot <= 0.10,
             "{urdf}: mean twist error {:.3} of the command",

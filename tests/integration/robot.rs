@@ -325,7 +325,7 @@ fn robot_final_angles_are_pinned() {
         ),
         (
             "robot-panda-vel22-discrete",
-            0.20196307029797425,
+            0.18111412466033303,
             "converged",
         ),
         ("robot-iiwa-foe", 0.3305975685394172, "converged"),
