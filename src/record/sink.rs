@@ -71,6 +71,7 @@ impl Sink<RobotExperiment> for RecordingSink {
         let rec = &self.recorder;
         rec.log_scene(&w.scene().triangle_meshes());
         rec.log_robot_visuals(w.arm().link_visuals());
+        rec.log_pedestal(&w.arm().model().chain.base);
         rec.log_pinhole(w.camera());
         let c = w.arm().camera_pose().translation;
         rec.set_view_target([c.x, c.y, c.z]);

@@ -77,6 +77,29 @@ impl Recorder {
         }
     }
 
+    /// Logs a pedestal under a robot whose root stands above the floor
+    /// (`[robot] base_xyz` with z > 0): a solid 0.25 m square column from
+    /// the floor to the root, so that the arm does not float in the view.
+    pub fn log_pedestal(&self, base: &Pose) {
+        let h = base.translation.z;
+        if h <= 0.01 {
+            return;
+        }
+        let m = crate::robot::VisualMesh::cuboid([0.25, 0.25, h]);
+        let at = Pose {
+            rotation: glam::DQuat::IDENTITY,
+            translation: glam::DVec3::new(base.translation.x, base.translation.y, 0.5 * h),
+        };
+        self.log_static("world/pedestal", &transform(&at));
+        let mesh = rerun::Mesh3D::new(m.positions)
+            .with_triangle_indices(m.triangles)
+            .with_vertex_normals(m.normals)
+            .with_albedo_factor(rerun::datatypes::Rgba32::from_unmultiplied_rgba(
+                90, 90, 100, 255,
+            ));
+        self.log_static("world/pedestal", &mesh);
+    }
+
     /// Logs the link poses of this step (same order as the visuals).
     pub fn log_robot_pose(&self, links: &[LinkVisuals], poses: &[Pose]) {
         for (link, pose) in links.iter().zip(poses) {
