@@ -62,7 +62,7 @@ pub static BUILTINS: &[BuiltinRobot] = &[
         ("meshes/visual/link6.mtl", include_bytes!("../../assets/robots/franka_panda/meshes/visual/link6.mtl")),
         ("meshes/visual/link6.obj", include_bytes!("../../assets/robots/franka_panda/meshes/visual/link6.obj")),
         ],
-        q_start: &[-0.3536, -0.7537, 0.1568, -1.8997, 0.2128, 1.6699, 1.3951],
+        q_start: &[-0.3435, -0.6857, 0.1567, -1.7956, 0.1695, 1.4627, 1.4139],
         source: "assets/robots/franka_panda (pybullet 3.2.7 pybullet_data/franka_panda, Apache-2.0 + zlib)",
     },
     BuiltinRobot {

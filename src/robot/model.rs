@@ -388,6 +388,101 @@ impl RobotModel {
         robot
     }
 
+    /// The robot as the physics gets it: every held joint fixed at its
+    /// value ([`Self::robot_with_held_joints_fixed`]), then every fixed
+    /// joint folded in, its child link merged into the parent (mass, centre
+    /// of mass and inertia combined, collision shapes moved along), so that
+    /// the multibody has one link per degree of freedom (plus the root).
+    /// Also returns, for every link of `self.robot.links`, the index (in
+    /// `self.robot.links`) of the link that carries it in the physics and
+    /// the fixed `host_from_link` offset.
+    pub fn physics_robot(&self) -> (urdf_rs::Robot, Vec<(usize, Pose)>) {
+        let robot = self.robot_with_held_joints_fixed();
+        let n = robot.links.len();
+        let index: HashMap<&str, usize> = robot
+            .links
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.name.as_str(), i))
+            .collect();
+        let parent_joint: HashMap<usize, usize> = robot
+            .joints
+            .iter()
+            .enumerate()
+            .filter_map(|(ji, j)| index.get(j.child.link.as_str()).map(|&c| (c, ji)))
+            .collect();
+        // Host of each link, by walking up fixed joints (memoised).
+        let mut host: Vec<Option<(usize, Pose)>> = vec![None; n];
+        fn resolve(
+            i: usize,
+            robot: &urdf_rs::Robot,
+            index: &HashMap<&str, usize>,
+            parent_joint: &HashMap<usize, usize>,
+            host: &mut Vec<Option<(usize, Pose)>>,
+            depth: usize,
+        ) -> (usize, Pose) {
+            if let Some(h) = host[i] {
+                return h;
+            }
+            let h = match parent_joint.get(&i) {
+                Some(&ji)
+                    if robot.joints[ji].joint_type == urdf_rs::JointType::Fixed
+                        && depth < robot.links.len() =>
+                {
+                    let j = &robot.joints[ji];
+                    let parent = index[j.parent.link.as_str()];
+                    let (ph, off) = resolve(parent, robot, index, parent_joint, host, depth + 1);
+                    let origin = pose_from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+                    (ph, super::chain::pose_mul(&off, &origin))
+                }
+                _ => (i, Pose::IDENTITY),
+            };
+            host[i] = Some(h);
+            h
+        }
+        for i in 0..n {
+            resolve(i, &robot, &index, &parent_joint, &mut host, 0);
+        }
+        let host: Vec<(usize, Pose)> = host
+            .into_iter()
+            .enumerate()
+            .map(|(i, h)| h.unwrap_or((i, Pose::IDENTITY)))
+            .collect();
+
+        // Merge each folded link's inertial and collisions into its host.
+        let mut out = robot.clone();
+        for (i, &(h, off)) in host.iter().enumerate() {
+            if h == i {
+                continue;
+            }
+            let child = &robot.links[i];
+            for c in &child.collision {
+                let p = super::chain::pose_mul(
+                    &off,
+                    &pose_from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0),
+                );
+                let mut c = c.clone();
+                let (yaw, pitch, roll) = p.rotation.to_euler(glam::EulerRot::ZYX);
+                c.origin.xyz.0 = p.translation.to_array();
+                c.origin.rpy.0 = [roll, pitch, yaw];
+                out.links[h].collision.push(c);
+            }
+            let merged = merge_inertial(&out.links[h].inertial, &child.inertial, &off);
+            out.links[h].inertial = merged;
+        }
+        let keep: Vec<bool> = (0..n).map(|i| host[i].0 == i).collect();
+        out.links = out
+            .links
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| keep[*i])
+            .map(|(_, l)| l)
+            .collect();
+        out.joints
+            .retain(|j| j.joint_type != urdf_rs::JointType::Fixed);
+        (out, host)
+    }
+
     /// Sets the positions of the held joints from `[robot] hold`.
     pub fn set_holds(&mut self, hold: &BTreeMap<String, f64>) -> Result<(), RobotError> {
         for (name, &value) in hold {
@@ -469,6 +564,55 @@ impl RobotModel {
         }
         Ok(())
     }
+}
+
+/// `host ⊕ child`: the inertial of a link carrying a folded child at
+/// `host_from_child = off` (masses added, centre of mass the weighted mean,
+/// inertias moved to it by the parallel-axis theorem), in the host's frame.
+fn merge_inertial(
+    host: &urdf_rs::Inertial,
+    child: &urdf_rs::Inertial,
+    off: &Pose,
+) -> urdf_rs::Inertial {
+    use glam::DMat3;
+    let (mh, mc) = (host.mass.value.max(0.0), child.mass.value.max(0.0));
+    if mc <= 0.0 {
+        return host.clone();
+    }
+    let tensor = |i: &urdf_rs::Inertia| {
+        DMat3::from_cols_array(&[
+            i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+        ])
+    };
+    let frame = |inertial: &urdf_rs::Inertial, to_host: &Pose| -> (DVec3, DMat3) {
+        let o = pose_from_xyz_rpy(inertial.origin.xyz.0, inertial.origin.rpy.0);
+        let p = super::chain::pose_mul(to_host, &o);
+        let r = DMat3::from_quat(p.rotation);
+        (p.translation, r * tensor(&inertial.inertia) * r.transpose())
+    };
+    let (ph, ih) = frame(host, &Pose::IDENTITY);
+    let (pc, ic) = frame(child, off);
+    let m = mh + mc;
+    let com = (ph * mh + pc * mc) / m;
+    let shift = |d: DVec3, mass: f64| {
+        (DMat3::from_diagonal(DVec3::splat(d.length_squared()))
+            - DMat3::from_cols(d * d.x, d * d.y, d * d.z))
+            * mass
+    };
+    let i = ih + shift(ph - com, mh) + ic + shift(pc - com, mc);
+    let mut out = host.clone();
+    out.mass.value = m;
+    out.origin.xyz.0 = com.to_array();
+    out.origin.rpy.0 = [0.0; 3];
+    out.inertia = urdf_rs::Inertia {
+        ixx: i.x_axis.x,
+        ixy: i.y_axis.x,
+        ixz: i.z_axis.x,
+        iyy: i.y_axis.y,
+        iyz: i.z_axis.y,
+        izz: i.z_axis.z,
+    };
+    out
 }
 
 /// The largest smallest singular value of the chain's Jacobian over a few

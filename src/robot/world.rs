@@ -113,8 +113,11 @@ pub struct RobotWorld {
     physics_dt: f64,
     pinv_damping: f64,
     pinv_threshold: f64,
-    /// Rigid body of each URDF link, in the order of `model.robot.links`.
+    /// Rigid body carrying each URDF link (its own, or the parent's it is
+    /// folded into by a fixed joint), in the order of `model.robot.links`.
     link_bodies: Vec<RigidBodyHandle>,
+    /// `body_from_link` of each URDF link (identity unless folded).
+    link_offsets: Vec<Pose>,
     multibody: MultibodyIndex,
     camera_mb_link: usize,
     act: Vec<Actuator>,
@@ -260,8 +263,10 @@ impl RobotWorld {
             ..Default::default()
         };
         // Joints off the chain are held: they enter rapier as fixed joints
-        // at their held positions (no degree of freedom, no motor).
-        let robot = model.robot_with_held_joints_fixed();
+        // at their held positions (no degree of freedom, no motor); then
+        // every fixed joint is folded into its parent link, so that the
+        // multibody carries one link per degree of freedom.
+        let (robot, hosts) = model.physics_robot();
         let urdf = UrdfRobot::from_robot(&robot, options, &model.urdf_dir);
         let urdf_index: Vec<usize> = urdf.links.iter().map(|l| l.urdf_link_index).collect();
         // Kinematic drive also uses dynamic joints, whose coordinates are
@@ -274,10 +279,22 @@ impl RobotWorld {
             &mut physics.multibody_joints,
             flags,
         );
-        let mut link_bodies = vec![RigidBodyHandle::invalid(); model.robot.links.len()];
+        // The physics' links are a subset of the URDF's: map each URDF link
+        // to the body of the link that carries it, and the fixed offset.
+        let mut host_bodies = vec![RigidBodyHandle::invalid(); model.robot.links.len()];
         for (h, &i) in handles.links.iter().zip(&urdf_index) {
-            link_bodies[i] = h.body;
+            if let Some(orig) = model
+                .robot
+                .links
+                .iter()
+                .position(|l| l.name == robot.links[i].name)
+            {
+                host_bodies[orig] = h.body;
+            }
         }
+        let link_bodies: Vec<RigidBodyHandle> =
+            hosts.iter().map(|&(h, _)| host_bodies[h]).collect();
+        let link_offsets: Vec<Pose> = hosts.iter().map(|&(_, off)| off).collect();
         let mb_link_of = |name: &str| -> Option<(MultibodyIndex, usize)> {
             let li = model.robot.links.iter().position(|l| l.name == name)?;
             let id = physics.multibody_joints.rigid_body_link(link_bodies[li])?;
@@ -369,6 +386,7 @@ impl RobotWorld {
             pinv_damping: cfg.pinv_damping,
             pinv_threshold: cfg.pinv_threshold,
             link_bodies,
+            link_offsets,
             multibody,
             camera_mb_link,
             act,
@@ -580,9 +598,9 @@ impl RobotWorld {
     /// The optical frame as rapier has the camera link (f32 rigid-body
     /// pose, times the mount).
     pub fn camera_pose_physics(&self) -> Pose {
-        let link =
-            to_pose(self.physics.bodies[self.link_bodies[self.model.camera_link]].position());
-        self.model.chain.mounted(&link)
+        self.model
+            .chain
+            .mounted(&self.physics_link_pose(self.model.camera_link))
     }
 
     /// Independent forward kinematics of the optical frame at `q` from the
@@ -612,10 +630,13 @@ impl RobotWorld {
         let mb = self.multibody();
         let jac = mb.body_jacobian(self.camera_mb_link);
         let body = &self.physics.bodies[self.link_bodies[self.model.camera_link]];
-        let link_pose = to_pose(body.position());
-        let optical = self.model.chain.mounted(&link_pose);
+        let body_pose = to_pose(body.position());
+        let optical = self
+            .model
+            .chain
+            .mounted(&self.physics_link_pose(self.model.camera_link));
         let com_local = body.local_center_of_mass();
-        let com = link_pose.transform_point(DVec3::new(
+        let com = body_pose.transform_point(DVec3::new(
             com_local.x as f64,
             com_local.y as f64,
             com_local.z as f64,
@@ -817,21 +838,37 @@ impl RobotWorld {
     /// `world_from_link` of URDF link `index` (order of [`Self::link_visuals`]).
     pub fn link_pose(&self, index: usize) -> Option<Pose> {
         let h = *self.link_bodies.get(index)?;
-        self.physics.bodies.get(h).map(|b| to_pose(b.position()))
+        let body = to_pose(self.physics.bodies.get(h)?.position());
+        Some(with_offset(&body, &self.link_offsets[index]))
+    }
+
+    /// `world_from_link` of URDF link `index` from its carrying body (f32).
+    fn physics_link_pose(&self, index: usize) -> Pose {
+        let body = to_pose(self.physics.bodies[self.link_bodies[index]].position());
+        with_offset(&body, &self.link_offsets[index])
     }
 
     /// The poses of all links, in the order of [`Self::link_visuals`], into
     /// `out` (cleared first; no allocation once `out` has the capacity).
     pub fn link_poses_into(&self, out: &mut Vec<Pose>) {
         out.clear();
-        for &h in &self.link_bodies {
+        for (&h, off) in self.link_bodies.iter().zip(&self.link_offsets) {
             out.push(
                 self.physics
                     .bodies
                     .get(h)
-                    .map_or(Pose::IDENTITY, |b| to_pose(b.position())),
+                    .map_or(Pose::IDENTITY, |b| with_offset(&to_pose(b.position()), off)),
             );
         }
+    }
+}
+
+/// `body · offset`, exactly `body` for an identity offset.
+fn with_offset(body: &Pose, offset: &Pose) -> Pose {
+    if *offset == Pose::IDENTITY {
+        *body
+    } else {
+        super::chain::pose_mul(body, offset)
     }
 }
 

@@ -308,24 +308,24 @@ fn render_and_estimate_commands() {
 #[test]
 fn robot_final_angles_are_pinned() {
     let pins: [(&str, f64, &str); 9] = [
-        ("robot-foe", 0.3633280878547212, "converged"),
-        ("robot-vel20-discrete", 0.2786710479512524, "converged"),
-        ("robot-vel22-discrete", 0.2786710479512524, "converged"),
-        ("robot-vel20-continuous", 0.20818030368594365, "converged"),
+        ("robot-foe", 0.399420409967023, "converged"),
+        ("robot-vel20-discrete", 0.2779050593898936, "converged"),
+        ("robot-vel22-discrete", 0.2779050593898936, "converged"),
+        ("robot-vel20-continuous", 0.2128404998757141, "converged"),
         (
             "robot-vel22-continuous",
-            0.4643717287138004,
+            0.7686686774416045,
             "max_iterations",
         ),
-        ("robot-accel", 43.980087219509045, "fixation"),
+        ("robot-accel", 43.97999540734741, "fixation"),
         (
             "robot-vel22-moving-box",
-            0.6897064873496904,
+            0.6913972736853546,
             "max_iterations",
         ),
         (
             "robot-panda-vel22-discrete",
-            0.18111412466033303,
+            0.21418586551507127,
             "converged",
         ),
         ("robot-iiwa-foe", 0.3305975685394172, "converged"),
