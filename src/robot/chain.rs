@@ -70,6 +70,23 @@ pub fn pose_mul(a: &Pose, b: &Pose) -> Pose {
     }
 }
 
+/// `a · b`, and exactly `a` (not renormalised) when `b` is the identity, so
+/// that an identity mount or offset leaves poses bit for bit unchanged.
+pub fn pose_mul_exact(a: &Pose, b: &Pose) -> Pose {
+    if *b == Pose::IDENTITY {
+        *a
+    } else {
+        pose_mul(a, b)
+    }
+}
+
+/// Writes `p` into a URDF `<origin>` (the inverse of [`pose_from_xyz_rpy`]).
+pub fn set_urdf_origin(origin: &mut rapier3d_urdf::urdf_rs::Pose, p: &Pose) {
+    let (yaw, pitch, roll) = p.rotation.to_euler(EulerRot::ZYX);
+    origin.xyz.0 = p.translation.to_array();
+    origin.rpy.0 = [roll, pitch, yaw];
+}
+
 /// The rotation vector (axis · angle, angle in [0, π]) of a unit quaternion.
 pub fn rotation_log(q: DQuat) -> DVec3 {
     let q = if q.w < 0.0 { -q } else { q };
@@ -157,11 +174,7 @@ impl Chain {
     /// `world_from_optical` from `world_from_camera_link` (exactly the link
     /// pose when the mount is the identity).
     pub fn mounted(&self, link: &Pose) -> Pose {
-        if self.mount == Pose::IDENTITY {
-            *link
-        } else {
-            pose_mul(link, &self.mount)
-        }
+        pose_mul_exact(link, &self.mount)
     }
 
     /// `world_from_camera_link` (the URDF link frame, without the mount).

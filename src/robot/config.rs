@@ -101,7 +101,8 @@ pub struct RobotConfig {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub motor_kd: Option<f64>,
     /// Gain of the joint-limit avoidance term projected on the null space
-    /// of the camera task (N > 6 joints only), rad/s at a limit (default 0.5).
+    /// of the camera task, rad/s at a limit (default 0.5): always for N > 6
+    /// joints, and for six joints near a limit when `free_roll` frees ω_z.
     pub null_space_gain: f64,
     /// Whether, while a command is applied, the rotation about the optical
     /// axis is left free when the arm is near a singularity or a joint is

@@ -191,23 +191,53 @@ pub fn damped_inverse(
     (out, d.sigma_min())
 }
 
-/// The joint-limit avoidance velocity of the gradient projection: the
-/// negative gradient of `H(q) = (k/2) Σᵢ hᵢ ((qᵢ − mᵢ)/hᵢ)²` weighted by
-/// `hᵢ`, i.e. `zᵢ = −k (qᵢ − mᵢ)/hᵢ`, with `mᵢ` the middle and `hᵢ` the
-/// half-range of joint `i` (rad/s or m/s per unit `k`; zero for joints
-/// without finite limits). A joint at a limit is pushed back at `k`.
-pub fn limit_avoidance(q: &[f64], limits: &[(f64, f64)], gain: f64, z: &mut DVector<f64>) {
+/// The joint-limit avoidance velocity of the gradient projection, active
+/// beyond `zone` of each joint's half-range. With `rᵢ = (qᵢ − mᵢ)/hᵢ` (`mᵢ`
+/// the middle and `hᵢ` the half-range of joint `i`):
+///
+/// - `zone = 0`: `zᵢ = −k rᵢ`, the negative gradient of
+///   `H(q) = (k/2) Σᵢ hᵢ rᵢ²` weighted by `hᵢ`, active everywhere;
+/// - `0 < zone < 1`: zero while `|rᵢ| ≤ zone`, then rising linearly to `k`
+///   (towards the middle) at the limit.
+///
+/// rad/s or m/s per unit `k`; zero for joints without finite limits. A
+/// joint at a limit is pushed back at `k`.
+pub fn limit_avoidance(
+    q: &[f64],
+    limits: &[(f64, f64)],
+    zone: f64,
+    gain: f64,
+    z: &mut DVector<f64>,
+) {
     if z.len() != q.len() {
         *z = DVector::zeros(q.len());
     }
     for (i, (&qi, &(lo, hi))) in q.iter().zip(limits).enumerate() {
         let half = 0.5 * (hi - lo);
-        z[i] = if lo.is_finite() && hi.is_finite() && half > 1e-9 {
-            -gain * (qi - 0.5 * (hi + lo)) / half
-        } else {
-            0.0
-        };
+        z[i] = 0.0;
+        if !(lo.is_finite() && hi.is_finite() && half > 1e-9) {
+            continue;
+        }
+        let d = qi - 0.5 * (hi + lo);
+        let r = d / half;
+        if zone <= 0.0 {
+            z[i] = -gain * d / half;
+        } else if r.abs() > zone {
+            z[i] = -gain * r.signum() * (r.abs() - zone) / (1.0 - zone);
+        }
     }
+}
+
+/// Whether any joint with finite limits is beyond `zone` of its half-range
+/// from the middle (where [`limit_avoidance`] with that zone acts).
+pub fn near_limits(q: &[f64], limits: &[(f64, f64)], zone: f64) -> bool {
+    q.iter().zip(limits).any(|(&qi, &(lo, hi))| {
+        let half = 0.5 * (hi - lo);
+        lo.is_finite()
+            && hi.is_finite()
+            && half > 1e-9
+            && ((qi - 0.5 * (hi + lo)) / half).abs() > zone
+    })
 }
 
 /// Result of [`limit_scale`].
@@ -305,13 +335,17 @@ mod tests {
         );
         // The limit gradient pushes a joint back towards the middle.
         let mut g = DVector::zeros(0);
-        limit_avoidance(
-            &[0.9, -0.5, 0.0],
-            &[(-1.0, 1.0), (-1.0, 1.0), (f64::NEG_INFINITY, f64::INFINITY)],
-            2.0,
-            &mut g,
-        );
+        let lim = [(-1.0, 1.0), (-1.0, 1.0), (f64::NEG_INFINITY, f64::INFINITY)];
+        limit_avoidance(&[0.9, -0.5, 0.0], &lim, 0.0, 2.0, &mut g);
         assert_eq!(g.as_slice(), &[-1.8, 1.0, 0.0]);
+        // With a zone: nothing inside it, the full gain at the limit.
+        limit_avoidance(&[0.9, -0.5, 0.0], &lim, 0.8, 2.0, &mut g);
+        assert!(
+            (g[0] + 1.0).abs() < 1e-12 && g[1] == 0.0 && g[2] == 0.0,
+            "{g}"
+        );
+        assert!(near_limits(&[0.9, 0.0], &lim[..2], 0.8));
+        assert!(!near_limits(&[0.7, -0.7], &lim[..2], 0.8));
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! (with the base pose and the camera mount), the joints off the chain that
 //! are held still, and the visuals. Works for any serial arm.
 
-use super::chain::{pose_from_xyz_rpy, Chain, ChainJoint, JointKind};
+use super::chain::{pose_from_xyz_rpy, set_urdf_origin, Chain, ChainJoint, JointKind};
 use super::config::RobotConfig;
 use super::error::RobotError;
 use super::visuals::{link_visuals, LinkVisuals};
@@ -27,8 +27,6 @@ pub struct HeldJoint {
     /// The position it is held at (`[robot] hold`, default 0 clamped into
     /// its limits).
     pub value: f64,
-    /// Index of its child link in `robot.links`.
-    pub child_link: usize,
 }
 
 /// The largest URDF file [`RobotModel::load`] reads, bytes (16 MiB; the
@@ -255,11 +253,7 @@ impl RobotModel {
                     j.name
                 )));
             }
-            let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
-                (f64::NEG_INFINITY, f64::INFINITY)
-            } else {
-                (j.limit.lower, j.limit.upper)
-            };
+            let (lower, upper) = joint_range(j);
             if kind != JointKind::Fixed && (lower.is_nan() || upper.is_nan() || lower > upper) {
                 return Err(structure(format!(
                     "joint `{}` has limits lower = {lower} > upper = {upper} (or not numbers)",
@@ -319,16 +313,11 @@ impl RobotModel {
             } else {
                 JointKind::Revolute
             };
-            let (lo, hi) = if j.joint_type == urdf_rs::JointType::Continuous {
-                (f64::NEG_INFINITY, f64::INFINITY)
-            } else {
-                (j.limit.lower, j.limit.upper)
-            };
+            let (lo, hi) = joint_range(j);
             held.push(HeldJoint {
                 name: j.name.clone(),
                 kind,
                 value: if lo <= hi { 0.0f64.clamp(lo, hi) } else { 0.0 },
-                child_link: link_index[j.child.link.as_str()],
             });
         }
         let default_q_start = chain
@@ -361,7 +350,7 @@ impl RobotModel {
     /// The parsed robot with every held joint turned into a fixed joint at
     /// its held position (its origin composed with the joint's motion), for
     /// the physics: a held joint has no degree of freedom to drive.
-    pub fn robot_with_held_joints_fixed(&self) -> urdf_rs::Robot {
+    fn robot_with_held_joints_fixed(&self) -> urdf_rs::Robot {
         let mut robot = self.robot.clone();
         for h in &self.held {
             let Some(j) = robot.joints.iter_mut().find(|j| j.name == h.name) else {
@@ -380,9 +369,7 @@ impl RobotModel {
                 velocity: 0.0,
             }
             .transform(h.value);
-            let (yaw, pitch, roll) = moved.rotation.to_euler(glam::EulerRot::ZYX);
-            j.origin.xyz.0 = moved.translation.to_array();
-            j.origin.rpy.0 = [roll, pitch, yaw];
+            set_urdf_origin(&mut j.origin, &moved);
             j.joint_type = urdf_rs::JointType::Fixed;
         }
         robot
@@ -462,9 +449,7 @@ impl RobotModel {
                     &pose_from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0),
                 );
                 let mut c = c.clone();
-                let (yaw, pitch, roll) = p.rotation.to_euler(glam::EulerRot::ZYX);
-                c.origin.xyz.0 = p.translation.to_array();
-                c.origin.rpy.0 = [roll, pitch, yaw];
+                set_urdf_origin(&mut c.origin, &p);
                 out.links[h].collision.push(c);
             }
             let merged = merge_inertial(&out.links[h].inertial, &child.inertial, &off);
@@ -510,11 +495,7 @@ impl RobotModel {
             let Some(h) = self.held.iter_mut().find(|h| &h.name == name) else {
                 return Err(err(format!("joint `{name}` is fixed: it cannot be held")));
             };
-            let (lo, hi) = if j.joint_type == urdf_rs::JointType::Continuous {
-                (f64::NEG_INFINITY, f64::INFINITY)
-            } else {
-                (j.limit.lower, j.limit.upper)
-            };
+            let (lo, hi) = joint_range(j);
             if !(value >= lo && value <= hi) {
                 return Err(err(format!(
                     "{value} is outside the limits [{lo}, {hi}] of joint `{name}`"
@@ -529,12 +510,6 @@ impl RobotModel {
     /// singularity), else the default one.
     pub fn start_pose(&self, q_start: Option<&[f64]>) -> Result<Vec<f64>, RobotError> {
         let q = q_start.map_or_else(|| self.default_q_start.clone(), <[f64]>::to_vec);
-        if q.len() != self.chain.dof() {
-            return Err(RobotError::StartLength {
-                found: q.len(),
-                joints: self.chain.actuated_names(),
-            });
-        }
         self.check_within_limits(&q)?;
         let sigma = super::dls::DampedInverse::new(&self.chain.jacobian(&q), 0.0, 0.0).sigma_min();
         if sigma < 1e-4 {
@@ -543,7 +518,8 @@ impl RobotModel {
         Ok(q)
     }
 
-    /// Checks that `q` is inside the joint limits, naming the first joint that is not.
+    /// Checks that `q` has one entry per chain joint and is inside the joint
+    /// limits, naming the first joint that is not.
     pub fn check_within_limits(&self, q: &[f64]) -> Result<(), RobotError> {
         if q.len() != self.chain.dof() {
             return Err(RobotError::StartLength {
@@ -563,6 +539,15 @@ impl RobotModel {
             }
         }
         Ok(())
+    }
+}
+
+/// The position range of a URDF joint: infinite for a continuous one.
+fn joint_range(j: &urdf_rs::Joint) -> (f64, f64) {
+    if j.joint_type == urdf_rs::JointType::Continuous {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        (j.limit.lower, j.limit.upper)
     }
 }
 

@@ -22,9 +22,9 @@
 //! chain ([`super::chain`]); it agrees with rapier's own link pose within
 //! 1e-5 (tested), and in kinematic drive it is exact.
 
-use super::chain::{rotation_log, JointKind};
+use super::chain::{pose_mul_exact, rotation_log, JointKind};
 use super::config::{Drive, RobotConfig};
-use super::dls::{limit_avoidance, limit_scale, DampedInverse};
+use super::dls::{limit_avoidance, limit_scale, near_limits, DampedInverse};
 use super::error::RobotError;
 use super::model::RobotModel;
 use super::props::Props;
@@ -102,10 +102,10 @@ pub struct RobotWorld {
     pub(crate) physics: PhysicsWorld,
     model: RobotModel,
     drive: Drive,
-    /// Motor position gain of each actuated joint, 1/s² (acceleration-based).
-    kp: Vec<f64>,
-    /// Motor velocity gain of each actuated joint, 1/s.
-    kd: Vec<f64>,
+    /// Motor position gain of every actuated joint, 1/s² (acceleration-based).
+    kp: f64,
+    /// Motor velocity gain of every actuated joint, 1/s.
+    kd: f64,
     null_space_gain: f64,
     free_roll: bool,
     /// Whether the current steps may use the free roll (off during pairs).
@@ -133,41 +133,6 @@ pub struct RobotWorld {
 /// Fraction of its half-range from the middle beyond which a joint counts
 /// as near its limit.
 const LIMIT_ZONE: f64 = 0.8;
-
-/// Whether any joint with finite limits is beyond `zone` of its half-range.
-fn near_limits(q: &[f64], limits: &[(f64, f64)], zone: f64) -> bool {
-    q.iter().zip(limits).any(|(&qi, &(lo, hi))| {
-        let half = 0.5 * (hi - lo);
-        lo.is_finite()
-            && hi.is_finite()
-            && half > 0.0
-            && ((qi - 0.5 * (hi + lo)) / half).abs() > zone
-    })
-}
-
-/// The limit-avoidance velocity active only beyond `zone`: zero inside it,
-/// rising linearly to `gain` (towards the middle) at the limit.
-fn limit_zone_avoidance(
-    q: &[f64],
-    limits: &[(f64, f64)],
-    zone: f64,
-    gain: f64,
-    z: &mut DVector<f64>,
-) {
-    if z.len() != q.len() {
-        *z = DVector::zeros(q.len());
-    }
-    for (i, (&qi, &(lo, hi))) in q.iter().zip(limits).enumerate() {
-        let half = 0.5 * (hi - lo);
-        z[i] = 0.0;
-        if lo.is_finite() && hi.is_finite() && half > 0.0 {
-            let d = (qi - 0.5 * (hi + lo)) / half;
-            if d.abs() > zone {
-                z[i] = -gain * d.signum() * (d.abs() - zone) / (1.0 - zone);
-            }
-        }
-    }
-}
 
 /// The motor position gain of a Cartesian arm, 1/s² (a 180 rad/s natural
 /// frequency).
@@ -377,8 +342,10 @@ impl RobotWorld {
         let mut world = Self {
             physics,
             drive: cfg.drive,
-            kp: vec![default_kp; n],
-            kd: vec![2.0 * default_kp.sqrt(); n],
+            kp: cfg.motor_kp.unwrap_or(default_kp),
+            kd: cfg
+                .motor_kd
+                .unwrap_or(2.0 * cfg.motor_kp.unwrap_or(default_kp).sqrt()),
             null_space_gain: cfg.null_space_gain,
             free_roll: cfg.free_roll,
             free_roll_now: true,
@@ -404,7 +371,6 @@ impl RobotWorld {
             model,
         };
         world.impose_q();
-        world.set_gains(cfg, default_kp);
         if world.drive == Drive::Motor {
             let efforts: Vec<f64> = (0..n)
                 .map(|k| world.model.chain.actuated_joint(k).effort)
@@ -428,13 +394,12 @@ impl RobotWorld {
         Ok(world)
     }
 
-    /// The motor gains: `motor_kp` / `motor_kd` when given, else the arm's
-    /// default ([`default_motor_gains`]) with critical damping.
-    fn set_gains(&mut self, cfg: &RobotConfig, default_kp: f64) {
-        let n = self.dof();
-        let kp = cfg.motor_kp.unwrap_or(default_kp);
-        self.kp = vec![kp; n];
-        self.kd = vec![cfg.motor_kd.unwrap_or(2.0 * kp.sqrt()); n];
+    /// The robot's multibody in `joints` (a function of the field, so that
+    /// callers can borrow the other fields beside it).
+    fn multibody_in(joints: &mut MultibodyJointSet, index: MultibodyIndex) -> &mut Multibody {
+        joints
+            .get_multibody_mut(index)
+            .expect("the robot multibody exists")
     }
 
     fn multibody(&self) -> &Multibody {
@@ -445,19 +410,12 @@ impl RobotWorld {
     }
 
     fn multibody_mut(&mut self) -> &mut Multibody {
-        self.physics
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-            .expect("the robot multibody exists")
+        Self::multibody_in(&mut self.physics.multibody_joints, self.multibody)
     }
 
     /// Sets the multibody's joint coordinates to `self.q` and updates the links.
     fn impose_q(&mut self) {
-        let mb = self
-            .physics
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-            .expect("multibody");
+        let mb = Self::multibody_in(&mut self.physics.multibody_joints, self.multibody);
         for (a, &qk) in self.act.iter().zip(&self.q) {
             if let Some(l) = mb.link_mut(a.link) {
                 let cur = l.joint.coords()[a.coord];
@@ -470,19 +428,15 @@ impl RobotWorld {
 
     /// Motor targets: position `self.q` (the reference), velocity `qdot`.
     fn set_motors(&mut self, qdot: &DVector<f64>) {
-        let mb = self
-            .physics
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-            .expect("the robot multibody exists");
+        let mb = Self::multibody_in(&mut self.physics.multibody_joints, self.multibody);
         for (k, a) in self.act.iter().enumerate() {
             if let Some(l) = mb.link_mut(a.link) {
                 l.joint.data.set_motor(
                     a.axis,
                     self.q[k] as Real,
                     qdot[k] as Real,
-                    self.kp[k] as Real,
-                    self.kd[k] as Real,
+                    self.kp as Real,
+                    self.kd as Real,
                 );
             }
         }
@@ -520,11 +474,6 @@ impl RobotWorld {
     /// Number of actuated joints on the camera chain.
     pub fn dof(&self) -> usize {
         self.act.len()
-    }
-
-    /// The motor gains in use, `(kp, kd)` per actuated joint.
-    pub fn motor_gains(&self) -> (&[f64], &[f64]) {
-        (&self.kp, &self.kd)
     }
 
     /// The loaded model (URDF, chain, visuals).
@@ -677,6 +626,12 @@ impl RobotWorld {
         (s.qdot.as_slice().to_vec(), smin)
     }
 
+    /// Whether the task may leave ω_z free for the twist `x` now (`[robot]
+    /// free_roll`, outside image pairs, no commanded rotation about z).
+    fn roll_free(&self, x: &Vector6<f64>) -> bool {
+        self.free_roll && self.free_roll_now && x[5] == 0.0
+    }
+
     /// `s.qdot = J⁺ x (+ (I − J⁺J) z for N > 6)`, at the current state.
     fn resolve(&self, x: &Vector6<f64>, s: &mut Scratch) -> f64 {
         self.camera_jacobian_into(&mut s.jac);
@@ -684,12 +639,13 @@ impl RobotWorld {
         let sigma = inv.sigma_min();
         if self.dof() > 6 && self.null_space_gain > 0.0 {
             inv.apply(&s.jac, x, &mut s.qdot);
-            limit_avoidance(&self.q, &self.limits, self.null_space_gain, &mut s.z);
+            limit_avoidance(&self.q, &self.limits, 0.0, self.null_space_gain, &mut s.z);
             inv.add_null_space(&s.jac, &s.z, &mut s.qdot, &mut s.tmp);
             return sigma;
         }
-        let free = self.free_roll && self.free_roll_now && x[5] == 0.0;
-        if free && (sigma < self.pinv_threshold || near_limits(&self.q, &self.limits, LIMIT_ZONE)) {
+        if self.roll_free(x)
+            && (sigma < self.pinv_threshold || near_limits(&self.q, &self.limits, LIMIT_ZONE))
+        {
             // Rotation about the optical axis is free (the laws command A,
             // B only): drop the ω_z row, and use the freedom it leaves to
             // keep the joints off their limits.
@@ -699,7 +655,13 @@ impl RobotWorld {
             let inv5 =
                 DampedInverse::for_reduced_task(&s.jac, self.pinv_damping, self.pinv_threshold);
             inv5.apply(&s.jac, x, &mut s.qdot);
-            limit_zone_avoidance(&self.q, &self.limits, LIMIT_ZONE, 0.5, &mut s.z);
+            limit_avoidance(
+                &self.q,
+                &self.limits,
+                LIMIT_ZONE,
+                self.null_space_gain,
+                &mut s.z,
+            );
             inv5.add_null_space(&s.jac, &s.z, &mut s.qdot, &mut s.tmp);
             return sigma;
         }
@@ -732,7 +694,7 @@ impl RobotWorld {
         let w_cmd = DVec3::from_array(twist.angular_camera);
 
         // With the free roll the task leaves ω_z to the arm: it is no error.
-        let roll_free = self.free_roll && self.free_roll_now && x[5] == 0.0;
+        let roll_free = self.roll_free(&x);
         let free_z = |w: DVec3| {
             if roll_free {
                 DVec3::new(w.x, w.y, 0.0)
@@ -811,11 +773,7 @@ impl RobotWorld {
 
     /// Sets the multibody's generalized velocities of the chain to `qdot`.
     fn set_velocities(&mut self, qdot: &DVector<f64>) {
-        let mb = self
-            .physics
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-            .expect("the robot multibody exists");
+        let mb = Self::multibody_in(&mut self.physics.multibody_joints, self.multibody);
         let mut vel = mb.generalized_velocity_mut();
         for (a, v) in self.act.iter().zip(qdot.iter()) {
             vel[a.dof] = *v as Real;
@@ -839,13 +797,13 @@ impl RobotWorld {
     pub fn link_pose(&self, index: usize) -> Option<Pose> {
         let h = *self.link_bodies.get(index)?;
         let body = to_pose(self.physics.bodies.get(h)?.position());
-        Some(with_offset(&body, &self.link_offsets[index]))
+        Some(pose_mul_exact(&body, &self.link_offsets[index]))
     }
 
     /// `world_from_link` of URDF link `index` from its carrying body (f32).
     fn physics_link_pose(&self, index: usize) -> Pose {
         let body = to_pose(self.physics.bodies[self.link_bodies[index]].position());
-        with_offset(&body, &self.link_offsets[index])
+        pose_mul_exact(&body, &self.link_offsets[index])
     }
 
     /// The poses of all links, in the order of [`Self::link_visuals`], into
@@ -853,22 +811,10 @@ impl RobotWorld {
     pub fn link_poses_into(&self, out: &mut Vec<Pose>) {
         out.clear();
         for (&h, off) in self.link_bodies.iter().zip(&self.link_offsets) {
-            out.push(
-                self.physics
-                    .bodies
-                    .get(h)
-                    .map_or(Pose::IDENTITY, |b| with_offset(&to_pose(b.position()), off)),
-            );
+            out.push(self.physics.bodies.get(h).map_or(Pose::IDENTITY, |b| {
+                pose_mul_exact(&to_pose(b.position()), off)
+            }));
         }
-    }
-}
-
-/// `body · offset`, exactly `body` for an identity offset.
-fn with_offset(body: &Pose, offset: &Pose) -> Pose {
-    if *offset == Pose::IDENTITY {
-        *body
-    } else {
-        super::chain::pose_mul(body, offset)
     }
 }
 
