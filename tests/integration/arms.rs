@@ -6,7 +6,7 @@
 //! the redundancy resolution, and the seeded batch of random starts that
 //! the built-in AFMA6 scenarios must converge from.
 
-use crate::common::tmpdir;
+use crate::common::{f64s, tmpdir};
 use dynservo::camera::Pose;
 use dynservo::robot::{CameraTwist, Drive, RobotConfig, RobotModel, RobotWorld};
 use dynservo::run::{run_scenario, RunOptions};
@@ -60,21 +60,9 @@ fn panda_and_iiwa_forward_kinematics_match_pybullet() {
             assert!(model.warnings.is_empty(), "{:?}", model.warnings);
             assert_eq!(model.chain.actuated_names(), joints, "{urdf}");
             for s in samples {
-                let q: Vec<f64> = s["q"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|v| v.as_f64().unwrap())
-                    .collect();
+                let q = f64s(&s["q"]);
                 let r = &s["links"][link];
-                let v = |key: &str| -> Vec<f64> {
-                    r[key]
-                        .as_array()
-                        .unwrap()
-                        .iter()
-                        .map(|x| x.as_f64().unwrap())
-                        .collect()
-                };
+                let v = |key: &str| f64s(&r[key]);
                 let p = model.chain.forward(&q);
                 for (pos, quat, tol) in [
                     ("position_f64", "quat_xyzw_f64", 1e-6),

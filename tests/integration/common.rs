@@ -26,6 +26,15 @@ pub fn run_builtin(name: &str, dir: &std::path::Path) -> Summary {
     run_scenario(&loaded, &opts, |_| {}).unwrap()
 }
 
+/// The numbers of a JSON array (panics on anything else: a test helper).
+pub fn f64s(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
 /// Runs the `dynservo` binary.
 pub fn dynservo(args: &[&str], cwd: &std::path::Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_dynservo"))

@@ -93,14 +93,24 @@ q_start = [-0.3, 0.0, 0.3, 0.0, 1.047, 0.0]
 "#;
 
 fn robot_bad(dir: &std::path::Path, name: &str, urdf_line: &str, expect: &[&str]) {
+    bad_scenario(dir, name, &ROBOT.replace("URDF_LINE", urdf_line), expect);
+}
+
+/// Writes scenario `text` to `dir/name`, runs it and checks that it exits 2
+/// with every `expect` in its message, without a panic and without leaving
+/// its recording or JSON behind.
+fn bad_scenario(dir: &std::path::Path, name: &str, text: &str, expect: &[&str]) {
     let p = dir.join(name);
-    std::fs::write(&p, ROBOT.replace("URDF_LINE", urdf_line)).unwrap();
+    std::fs::write(&p, text).unwrap();
+    let (rrd, json) = (dir.join("x.rrd"), dir.join("x.json"));
     let out = dynservo(
         &[
             "run",
             p.to_str().unwrap(),
             "--out",
-            dir.join("x.rrd").to_str().unwrap(),
+            rrd.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
         ],
         dir,
     );
@@ -110,6 +120,7 @@ fn robot_bad(dir: &std::path::Path, name: &str, urdf_line: &str, expect: &[&str]
     for e in expect {
         assert!(err.contains(e), "{name}: expected {e:?} in {err:?}");
     }
+    assert!(!rrd.exists() && !json.exists(), "{name} left a file behind");
 }
 
 #[test]
@@ -165,22 +176,17 @@ fn bad_robot_inputs_are_clear_errors() {
             "is on the camera chain",
         ],
     );
-    let p = d.join("length.toml");
-    std::fs::write(
-        &p,
-        ROBOT
+    bad_scenario(
+        &d,
+        "length.toml",
+        &ROBOT
             .replace("URDF_LINE", "")
             .replace("1.047, 0.0]", "1.047]"),
-    )
-    .unwrap();
-    let out = dynservo(&["run", p.to_str().unwrap()], &d);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("length.toml:11:")
-            && err.contains("robot.q_start")
-            && err.contains("q_start has 5 entries, the chain has 6 actuated joints: joint1_x, joint2_y, joint3_z, joint4_pan, joint5_tilt, joint6_roll"),
-        "{err}"
+        &[
+            "length.toml:11:",
+            "robot.q_start",
+            "q_start has 5 entries, the chain has 6 actuated joints: joint1_x, joint2_y, joint3_z, joint4_pan, joint5_tilt, joint6_roll",
+        ],
     );
     // The Panda straight from its vendored file (seven arm joints, two
     // fingers off the chain) validates; with the AFMA6's six-entry start
@@ -219,20 +225,13 @@ fn bad_robot_inputs_are_clear_errors() {
         "{err}"
     );
     // Start pose outside the joint limits: located in the scenario file.
-    let p = d.join("limits.toml");
-    std::fs::write(
-        &p,
-        ROBOT
+    bad_scenario(
+        &d,
+        "limits.toml",
+        &ROBOT
             .replace("URDF_LINE", "")
             .replace("1.047, 0.0]", "3.0, 0.0]"),
-    )
-    .unwrap();
-    let out = dynservo(&["run", p.to_str().unwrap()], &d);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("limits.toml:11:33") && err.contains("robot.q_start[4]"),
-        "{err}"
+        &["limits.toml:11:33", "robot.q_start[4]"],
     );
 }
 

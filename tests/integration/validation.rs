@@ -2,7 +2,7 @@
 //! a run refused on bad input writes no file, and the world's own stop
 //! statuses (`too_close`, `joint_limit:<j>`) are reached and reported.
 
-use crate::common::{dynservo, tmpdir};
+use crate::common::{dynservo, f64s, tmpdir};
 
 /// The built-in `robot-vel22-discrete` with `edits` applied line by line
 /// (`(prefix of the line to replace, replacement line)`).
@@ -172,12 +172,7 @@ fn joint_limit_is_provoked_and_reported() {
         std::path::Path::new("."),
     )
     .unwrap();
-    let q: Vec<f64> = j["final_joints"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let q = f64s(&j["final_joints"]);
     let p = model.chain.forward(&q);
     let pos = &j["final_camera_pose"]["position"];
     let quat = &j["final_camera_pose"]["quat_xyzw"];
