@@ -35,4 +35,6 @@ pub mod servo;
 mod simd;
 #[cfg(test)]
 mod simd_tests;
+#[cfg(feature = "study")]
+pub mod study;
 pub mod world;

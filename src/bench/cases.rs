@@ -133,12 +133,19 @@ fn detection_cases(out: &mut Vec<Case>) -> Result<(), String> {
 /// One closed-loop iteration of a robot scenario: the AFMA6 (target 1 ms)
 /// and the seven-joint Panda (target: at most 1.5× the AFMA6 row of the
 /// same run, issue 11; compared in docs/PERFORMANCE.md).
+/// The AFMA6 also at 320×240, the image size of ViSP's dense
+/// visual-servoing example (issue 12).
 fn robot_cases(out: &mut Vec<Case>) -> Result<(), String> {
-    for (scenario, label, target) in [
-        ("robot-vel22-discrete", "AFMA6", Some(1.0)),
-        ("robot-panda-vel22-discrete", "Panda", None),
+    for (scenario, label, target, size) in [
+        ("robot-vel22-discrete", "AFMA6", Some(1.0), None),
+        ("robot-vel22-discrete", "AFMA6", None, Some((320, 240))),
+        ("robot-panda-vel22-discrete", "Panda", None, None),
     ] {
-        let loaded = setup("scenario", crate::scenario::load(scenario))?;
+        let mut loaded = setup("scenario", crate::scenario::load(scenario))?;
+        if let Some((w, h)) = size {
+            loaded.scenario.camera.width = w;
+            loaded.scenario.camera.height = h;
+        }
         let (v, world) = setup("scenario", crate::run::prepare(loaded))?;
         let crate::run::BuiltWorld::Robot(mut exp) = world else {
             return Err(format!("{scenario} is not a robot scenario"));
@@ -236,6 +243,55 @@ fn scenario_case(out: &mut Vec<Case>, name: &'static str, target: f64) -> Result
     Ok(())
 }
 
+/// The cases of the sweep rows: `robot-vel22-discrete` from random starts
+/// 20–35° off, 70 iterations each, one experiment reused per worker.
+#[cfg(feature = "study")]
+pub const SWEEP_RUNS: u32 = 24;
+
+/// A sweep of [`SWEEP_RUNS`] robot runs on 1 and on 2 worker threads (the
+/// issue 12 target: ≥ 20 runs/s, i.e. ≤ 1200 ms, with 2; speed-up ≥ 1.8).
+#[cfg(feature = "study")]
+fn sweep_cases(out: &mut Vec<Case>) -> Result<(), String> {
+    let text = format!(
+        r#"[sweep]
+name = "bench-robot"
+base = "robot-vel22-discrete"
+samples = {SWEEP_RUNS}
+set = {{ "control.iterations" = 70, "control.stop_when_converged" = false }}
+[[random]]
+field = "robot_loop.offset_deg"
+misalignment_deg = [20.0, 35.0]
+"#
+    );
+    let file = setup("sweep", crate::study::file::parse_sweep(&text, "bench"))?;
+    let plan = std::sync::Arc::new(setup(
+        "sweep",
+        crate::study::Plan::new(crate::study::LoadedSweep {
+            file,
+            source: "bench".into(),
+            base_dir: std::env::temp_dir(),
+            text,
+        }),
+    )?);
+    for jobs in [1usize, 2] {
+        let plan = plan.clone();
+        out.push(Case {
+            group: "sweep",
+            name: format!("{SWEEP_RUNS} robot-vel22-discrete runs (70 iterations), {jobs} job(s)"),
+            size: Some((182, 128)),
+            target_ms: (jobs == 2).then_some(SWEEP_RUNS as f64 / 20.0 * 1e3),
+            run: Box::new(move || {
+                let rows = crate::study::runner::run_in_memory(&plan, jobs);
+                match rows.iter().find_map(|r| r.error.clone()) {
+                    Some(e) => Err(e),
+                    None => Ok(()),
+                }
+            }),
+        });
+    }
+    Ok(())
+}
+
 /// Every benchmark case, in table order; the first setup step that fails.
 pub fn cases() -> Result<Vec<Case>, String> {
     let mut out = Vec::new();
@@ -246,5 +302,7 @@ pub fn cases() -> Result<Vec<Case>, String> {
     physics_cases(&mut out)?;
     scenario_case(&mut out, "paper-fig10-vel22", 1000.0)?;
     scenario_case(&mut out, "robot-vel22-discrete", 2000.0)?;
+    #[cfg(feature = "study")]
+    sweep_cases(&mut out)?;
     Ok(out)
 }

@@ -4,7 +4,7 @@
 //! call (one frame pair, one rendered frame, one loop iteration, one whole
 //! scenario), calling the same library code as the runs and the tests.
 
-mod cases;
+pub(crate) mod cases;
 
 pub use cases::cases;
 
@@ -58,8 +58,9 @@ pub fn print_table(quick: bool) -> Result<(), String> {
     let (warmup, reps) = if quick { (2, 10) } else { (10, 100) };
     println!("| group | case | image | median ms | min ms | target ms |");
     println!("|---|---|---|---:|---:|---:|");
+    let mut sweep_ms = Vec::new();
     for mut c in cases()? {
-        let heavy = c.group == "scenario";
+        let heavy = c.group == "scenario" || c.group == "sweep";
         let (m, lo) = if heavy {
             time_case(&mut c, 1, if quick { 2 } else { 5 })?
         } else {
@@ -70,6 +71,21 @@ pub fn print_table(quick: bool) -> Result<(), String> {
         println!(
             "| {} | {} | {size} | {m:.3} | {lo:.3} | {target} |",
             c.group, c.name
+        );
+        if c.group == "sweep" {
+            sweep_ms.push(m);
+        }
+    }
+    #[cfg(feature = "study")]
+    if let [one, two] = sweep_ms[..] {
+        let runs = cases::SWEEP_RUNS as f64;
+        println!();
+        println!(
+            "sweep: {:.1} runs/s with 1 job, {:.1} runs/s with 2 jobs (target ≥ 20), speed-up {:.2}× (target ≥ 1.8); peak RSS of this process {} MB",
+            runs / one * 1e3,
+            runs / two * 1e3,
+            one / two,
+            crate::study::runner::peak_rss_mb().map_or("-".into(), |m| format!("{m:.0}"))
         );
     }
     Ok(())

@@ -78,6 +78,16 @@ pub enum Command {
         #[arg(long)]
         title: Option<String>,
     },
+    /// Run a study: every variant of a sweep file (grid and random axes over
+    /// scenario fields) on worker threads, results in Parquet.
+    ///
+    /// `dynservo sweep basin-robot` runs a built-in sweep (`--list` shows
+    /// them) into `sweeps/<name>/`: `results.parquet` (one row per case),
+    /// `summary.json`, `report.png` and `comparison.rrd`. `--shard K/N`
+    /// runs a disjoint slice for a cluster job array; `sweep merge DIR`
+    /// joins the shards. A killed sweep is completed with `--resume`.
+    /// Exit status 2 on a bad sweep file or output directory.
+    Sweep(SweepArgs),
     /// Time every stage of the pipeline and print a table.
     Bench {
         /// Fewer repetitions (a quick look, noisier figures).
@@ -139,4 +149,58 @@ pub struct RunArgs {
     /// Print only the one-line summary.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Arguments of `dynservo sweep`.
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct SweepArgs {
+    /// `merge` or `report` on an output directory.
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// Built-in sweep name (see `--list`) or path to a sweep TOML file.
+    pub sweep: Option<String>,
+    /// List the built-in sweeps.
+    #[arg(long)]
+    pub list: bool,
+    /// Worker threads (default: every core).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Run only shard K of N (1-based): cases with index mod N = K − 1.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Output directory (default `sweeps/<name>`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Run only the cases missing from the output directory.
+    #[arg(long)]
+    pub resume: bool,
+    /// Keep an `.rrd` of every case that did not converge (`DIR/failures/`).
+    #[arg(long)]
+    pub record_failures: bool,
+    /// No progress output, no group table.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Rows per Parquet part written while the sweep runs (every row is
+    /// journalled at once anyway).
+    #[arg(long, value_name = "N", default_value_t = crate::study::store::CHUNK_ROWS)]
+    pub chunk_rows: usize,
+}
+
+/// What `dynservo sweep` does to an output directory.
+#[derive(Debug, Subcommand)]
+pub enum SweepAction {
+    /// Join the shard results (and any parts and journals) found in DIR and
+    /// its sub-directories into DIR/results.parquet, one row per case; then
+    /// the summary, report and comparison when every case is in.
+    Merge {
+        /// The output directory (or a directory of shard directories).
+        dir: PathBuf,
+    },
+    /// Redraw DIR/report.png, summary.json and comparison.rrd from
+    /// DIR/results.parquet.
+    Report {
+        /// The output directory.
+        dir: PathBuf,
+    },
 }

@@ -5,8 +5,9 @@
 
 mod args;
 mod estimate;
+mod sweep;
 
-pub use args::{Cli, Command, EstimateArgs, RunArgs};
+pub use args::{Cli, Command, EstimateArgs, RunArgs, SweepAction, SweepArgs};
 
 use crate::run::{run_scenario, RunError, RunOptions};
 use crate::scenario::{self, builtin, InputError};
@@ -48,6 +49,9 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
         }
         Command::Run(a) => run(&a),
         Command::Validate { scenario } => {
+            if sweep::is_sweep(&scenario) {
+                return sweep::validate(&scenario);
+            }
             let loaded = scenario::load(&scenario)?;
             // Exactly the checks `run` makes before it writes anything.
             let (v, world) = crate::run::prepare(loaded)?;
@@ -81,6 +85,7 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             );
             Ok(())
         }
+        Command::Sweep(a) => sweep::sweep(&a),
         Command::Bench { quick } => {
             crate::bench::print_table(quick).map_err(|e| RunError::Failed(format!("bench: {e}")))
         }

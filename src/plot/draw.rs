@@ -15,7 +15,7 @@ static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the bundled font as plotters' `sans-serif` (once). Fails only
 /// if the bundled file were not a font.
-fn register_font() -> Result<(), String> {
+pub(crate) fn register_font() -> Result<(), String> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
@@ -163,13 +163,19 @@ pub fn render_png(panels: &[Panel], title: &str, canvas: Canvas) -> Result<Vec<u
         }
         root.present().map_err(e)?;
     }
+    encode_png(&buf, w, h)
+}
+
+/// Encodes a `w` × `h` RGB buffer (3 bytes a pixel, rows top to bottom) as
+/// an 8-bit RGB PNG.
+pub(crate) fn encode_png(buf: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
     let mut png = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut png, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut wr = enc.write_header().map_err(|e| e.to_string())?;
-        wr.write_image_data(&buf).map_err(|e| e.to_string())?;
+        wr.write_image_data(buf).map_err(|e| e.to_string())?;
     }
     Ok(png)
 }

@@ -48,7 +48,7 @@ pub struct Panel {
 }
 
 /// Colours of the report's figures' series (colour-blind-safe set).
-const PALETTE: [[u8; 3]; 8] = [
+pub(crate) const PALETTE: [[u8; 3]; 8] = [
     [228, 26, 28],
     [55, 126, 184],
     [77, 175, 74],

@@ -16,6 +16,12 @@ mod table;
 pub use draw::{render_png, Canvas};
 pub use figure::{Figure, Panel, Trace};
 pub use table::RunTable;
+// The sweep report (`crate::study::figure`) draws with the same font,
+// encoding and colours.
+#[cfg(feature = "study")]
+pub(crate) use draw::{encode_png, register_font};
+#[cfg(feature = "study")]
+pub(crate) use figure::PALETTE;
 
 use crate::run::RunError;
 use std::path::Path;

@@ -276,7 +276,7 @@ pub fn views(spec: &LayoutSpec) -> Vec<ViewSpec> {
 }
 
 /// View properties to log into the blueprint store: path and batches.
-type Properties = Vec<(String, Vec<SerializedComponentBatch>)>;
+pub(crate) type Properties = Vec<(String, Vec<SerializedComponentBatch>)>;
 
 fn stack(views: &[ViewSpec], data: &LayoutData, props: &mut Properties) -> ContainerLike {
     Vertical::new(views.iter().map(|v| v.view_with(data, props))).into()
@@ -335,6 +335,17 @@ pub(crate) fn send(
     data: &LayoutData,
 ) -> Result<(), String> {
     let (bp, props) = blueprint(spec, data);
+    send_with_properties(rec, &bp, props)
+}
+
+/// Sends `bp` to `rec`, with `props` (view properties the blueprint
+/// builders have no setter for, `view/<id>/<Archetype>`) logged into the
+/// same blueprint store before the activation command.
+pub(crate) fn send_with_properties(
+    rec: &rerun::RecordingStream,
+    bp: &Blueprint,
+    props: Properties,
+) -> Result<(), String> {
     // The SDK builds the blueprint's messages only to send them: capture
     // them from a scratch stream.
     let (scratch, storage) = rerun::RecordingStreamBuilder::new("dynservo")

@@ -354,6 +354,16 @@ impl Renderer {
         &self.k
     }
 
+    /// Sets the standard deviation of the sensor noise, gray levels (the
+    /// scene's `noise_sigma`; ≤ 0 or not finite: none).
+    pub fn set_noise_sigma(&mut self, sigma: f64) {
+        self.noise_sigma = if sigma.is_finite() {
+            sigma.max(0.0) as f32
+        } else {
+            0.0
+        };
+    }
+
     /// Sets the index of the next rendered frame (seeds the sensor noise;
     /// incremented by every [`Renderer::render`]).
     pub fn set_frame_index(&mut self, n: u64) {

@@ -130,6 +130,57 @@ pub struct RobotWorld {
     pub(crate) props: Props,
 }
 
+/// A deep copy of the whole simulation state (bodies, colliders, joints,
+/// islands, broad and narrow phase with their contact caches, the drive's
+/// reference and clock), with fresh physics and collision pipelines, which
+/// hold only per-step workspaces. A run started from a copy of a world
+/// gives the numbers of a run started from the world itself: this is how
+/// a sweep worker reuses a built experiment.
+impl Clone for RobotWorld {
+    fn clone(&self) -> Self {
+        let p = &self.physics;
+        let physics = PhysicsWorld {
+            gravity: p.gravity,
+            integration_parameters: p.integration_parameters,
+            physics_pipeline: Default::default(),
+            collision_pipeline: Default::default(),
+            islands: p.islands.clone(),
+            broad_phase: p.broad_phase.clone(),
+            narrow_phase: p.narrow_phase.clone(),
+            bodies: p.bodies.clone(),
+            colliders: p.colliders.clone(),
+            impulse_joints: p.impulse_joints.clone(),
+            multibody_joints: p.multibody_joints.clone(),
+            soft_bodies: p.soft_bodies.clone(),
+            ccd_solver: p.ccd_solver.clone(),
+        };
+        Self {
+            physics,
+            model: self.model.clone(),
+            drive: self.drive,
+            kp: self.kp,
+            kd: self.kd,
+            null_space_gain: self.null_space_gain,
+            free_roll: self.free_roll,
+            free_roll_now: self.free_roll_now,
+            physics_dt: self.physics_dt,
+            pinv_damping: self.pinv_damping,
+            pinv_threshold: self.pinv_threshold,
+            link_bodies: self.link_bodies.clone(),
+            link_offsets: self.link_offsets.clone(),
+            multibody: self.multibody,
+            camera_mb_link: self.camera_mb_link,
+            act: self.act.clone(),
+            limits: self.limits.clone(),
+            vmax: self.vmax.clone(),
+            q: self.q.clone(),
+            time: self.time,
+            scratch: self.scratch.clone(),
+            props: self.props.clone(),
+        }
+    }
+}
+
 /// Fraction of its half-range from the middle beyond which a joint counts
 /// as near its limit.
 const LIMIT_ZONE: f64 = 0.8;

@@ -229,6 +229,11 @@ pub struct DetectionOutcome {
 /// The simulated robot experiment, ready to run.
 pub struct RobotExperiment {
     arm: RobotWorld,
+    /// The arm and props as built and settled: every run starts from a copy
+    /// (see [`RobotExperiment::restart`]).
+    pristine: RobotWorld,
+    /// What the build depended on ([`RobotExperiment::reuse_key`]).
+    key: String,
     scene: Scene,
     /// The scene as parry shapes, for the true depth along the optical axis.
     scene_query: SceneQuery,
@@ -300,7 +305,12 @@ impl RobotExperiment {
         let velocity = s.run.translation_direction(&start) * s.run.speed;
         let q_start = arm.joint_positions();
         let scene_query = SceneQuery::new(&scene);
+        // Every run, first or reused, starts from a copy of the built world.
+        let pristine = arm;
+        let arm = pristine.clone();
         Ok(Self {
+            key: Self::reuse_key(s),
+            pristine,
             q_start,
             scene_query,
             arm,
@@ -322,6 +332,71 @@ impl RobotExperiment {
             limit_reached: None,
             limit_stop: None,
         })
+    }
+
+    /// What building an experiment depends on beyond what
+    /// [`RobotExperiment::restart`] can change: the arm, the scene (but its
+    /// sensor noise), the camera, where relative paths start and whether the
+    /// scene is placed at the gaze. Two setups with the same key give the
+    /// same built world.
+    pub fn reuse_key(s: &RobotSetup) -> String {
+        let mut scene = s.scene.clone();
+        scene.noise_sigma = 0.0;
+        serde_json::json!({
+            "robot": s.robot,
+            "scene": scene,
+            "camera": [s.camera.width, s.camera.height, s.camera.fx, s.camera.fy, s.camera.cx, s.camera.cy],
+            "base_dir": s.base_dir,
+            "scene_at_gaze": s.run.scene_at_gaze,
+        })
+        .to_string()
+    }
+
+    /// Whether [`RobotExperiment::restart`] can run setup `s`.
+    pub fn can_restart(&self, s: &RobotSetup) -> bool {
+        self.key == Self::reuse_key(s)
+    }
+
+    /// Starts a new run of setup `s` (same [`RobotExperiment::reuse_key`])
+    /// on this experiment: the arm and props copied back from the built
+    /// world, the translation, loop timing, sensor noise, estimator and
+    /// detector of `s`, every per-run figure cleared. The renderer's
+    /// textures, the scene and its ray-cast shapes are kept. The run gives
+    /// the numbers a freshly built experiment gives (tested).
+    pub fn restart(&mut self, s: &RobotSetup) -> Result<(), SetupError> {
+        fn field(sec: &'static str) -> impl Fn(FieldError) -> SetupError {
+            move |e| SetupError::Field(e.in_section(sec))
+        }
+        if !self.can_restart(s) {
+            return Err(SetupError::Field(FieldError::new(
+                "robot",
+                "restart needs the arm, scene and camera the experiment was built with",
+            )));
+        }
+        s.run.validate().map_err(field("robot_loop"))?;
+        s.estimator.validate().map_err(field("estimator"))?;
+        self.estimator =
+            Estimator::new(s.camera, s.estimator.clone()).map_err(field("estimator"))?;
+        self.detector = match s.detection.filter(|d| d.enabled) {
+            Some(d) => Some(Detector::new(s.camera, d.clone()).map_err(field("detection"))?),
+            None => None,
+        };
+        self.arm.clone_from(&self.pristine);
+        self.renderer.set_noise_sigma(s.scene.noise_sigma);
+        self.renderer.set_frame_index(0);
+        let start = self.arm.camera_pose();
+        self.velocity = s.run.translation_direction(&start) * s.run.speed;
+        self.run = s.run.clone();
+        self.pair_poses = [(start, None); 2];
+        self.gt_mask.clear();
+        self.last_detection = None;
+        self.rotation = PanTilt::ZERO;
+        self.max_linear_error = 0.0;
+        self.max_angular_error = 0.0;
+        self.min_height = f64::INFINITY;
+        self.limit_reached = None;
+        self.limit_stop = None;
+        Ok(())
     }
 
     /// The arm.

@@ -13,4 +13,5 @@ mod kinematic_paper;
 mod properties;
 mod recording;
 mod robot;
+mod sweep;
 mod validation;

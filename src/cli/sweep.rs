@@ -1,0 +1,230 @@
+//! `dynservo sweep`, `sweep merge`, `sweep report`, and `validate` of a
+//! sweep file.
+
+use super::args::{SweepAction, SweepArgs};
+use crate::run::RunError;
+use crate::scenario::InputError;
+use crate::study::{self, outputs, store, Plan, SweepOptions};
+use std::path::{Path, PathBuf};
+
+/// Whether `name` is a built-in sweep or a file holding a `[sweep]` table.
+pub fn is_sweep(name: &str) -> bool {
+    study::builtin::get(name).is_some()
+        || std::fs::read_to_string(name).is_ok_and(|t| study::file::is_sweep_text(&t))
+}
+
+/// `dynservo validate` of a sweep: the file, its bases, every axis value,
+/// and how many cases are refused combinations.
+pub fn validate(name: &str) -> Result<(), RunError> {
+    let plan = Plan::new(study::load_sweep(name)?)?;
+    let refused: Vec<(u64, String)> = (0..plan.len())
+        .filter_map(|i| plan.scenario(&plan.case(i)).err().map(|e| (i, e)))
+        .collect();
+    println!(
+        "{}: ok ({}: {} cases, {} cells × {} samples × {} repeats)",
+        plan.sweep().source,
+        plan.file().sweep.name,
+        plan.len(),
+        plan.cells(),
+        plan.file().sweep.samples,
+        plan.file().sweep.repeats
+    );
+    if let Some((i, e)) = refused.first() {
+        println!(
+            "{} case(s) are refused combinations and will be error rows; the first, case {i}: {e}",
+            refused.len()
+        );
+    }
+    Ok(())
+}
+
+fn parse_shard(s: &str) -> Result<(u32, u32), RunError> {
+    let bad = || {
+        RunError::Input(InputError::plain(
+            "--shard",
+            format!("expected K/N with 1 ≤ K ≤ N (got `{s}`)"),
+        ))
+    };
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (u32, u32) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if k == 0 || n == 0 || k > n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}
+
+fn print_groups(meta: &study::ResultsMeta, rows: &[study::Row]) {
+    let s = outputs::summarize(meta, rows);
+    let w = s
+        .groups
+        .iter()
+        .map(|g| g.group.chars().count())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    println!(
+        "{:<w$}  {:>6}  {:>9}  {:>7}  {:>14}  {:>12}",
+        "group", "cases", "converged", "rate", "median t<2° s", "median final°"
+    );
+    for g in &s.groups {
+        let f = |v: Option<f64>, p: usize| v.map_or("-".into(), |x| format!("{x:.p$}"));
+        println!(
+            "{:<w$}  {:>6}  {:>9}  {:>6.1}%  {:>14}  {:>12}",
+            g.group,
+            g.cases,
+            g.converged,
+            100.0 * g.success_rate,
+            f(g.median_time_to_2deg_s, 2),
+            f(g.median_final_angle_deg, 3)
+        );
+    }
+}
+
+fn outputs_line(dir: &Path) {
+    println!(
+        "summary: {}  report: {}  comparison: {}",
+        dir.join("summary.json").display(),
+        dir.join("report.png").display(),
+        dir.join("comparison.rrd").display()
+    );
+}
+
+/// `dynservo sweep …`.
+pub fn sweep(a: &SweepArgs) -> Result<(), RunError> {
+    match &a.action {
+        Some(SweepAction::Merge { dir }) => return merge(dir),
+        Some(SweepAction::Report { dir }) => return report(dir),
+        None => {}
+    }
+    if a.list {
+        for (name, text) in study::builtin::BUILTIN {
+            let d = study::file::parse_sweep(text, name)
+                .map(|f| f.sweep.description)
+                .unwrap_or_else(|e| format!("(invalid: {e})"));
+            println!("{name:<20} {d}");
+        }
+        return Ok(());
+    }
+    let Some(name) = &a.sweep else {
+        return Err(RunError::Input(InputError::plain(
+            "dynservo sweep",
+            format!(
+                "name a sweep (built-in: {}) or a sweep file, or use --list",
+                study::builtin::names().join(", ")
+            ),
+        )));
+    };
+    let plan = Plan::new(study::load_sweep(name)?)?;
+    let shard = a
+        .shard
+        .as_deref()
+        .map(parse_shard)
+        .transpose()?
+        .unwrap_or((1, 1));
+    let jobs = match a.jobs {
+        Some(0) => {
+            return Err(RunError::Input(InputError::plain("--jobs", "must be ≥ 1")));
+        }
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("sweeps").join(&plan.file().sweep.name));
+    let opts = SweepOptions {
+        jobs,
+        shard,
+        out: out.clone(),
+        resume: a.resume,
+        record_failures: a.record_failures,
+        quiet: a.quiet,
+        chunk_rows: a.chunk_rows,
+    };
+    let o = study::run_sweep(&plan, &opts)?;
+    println!(
+        "sweep {}: shard {}/{}: {} cases, ran {} in {:.1} s ({:.1} runs/s on {} jobs; {} builds, {} reuses), converged {}, errors {}",
+        plan.file().sweep.name,
+        shard.0,
+        shard.1,
+        o.shard_cases,
+        o.ran,
+        o.wall_s,
+        o.rate,
+        jobs,
+        o.builds,
+        o.reuses,
+        o.converged,
+        o.errors
+    );
+    println!("results: {}", o.results.display());
+    if o.complete {
+        if !a.quiet {
+            let (meta, rows) = study::parquet::read(&o.results).map_err(RunError::Failed)?;
+            print_groups(&meta, &rows);
+        }
+        outputs_line(&out);
+    } else if shard.1 > 1 {
+        println!(
+            "shard done; when every shard is: dynservo sweep merge {}",
+            out.display()
+        );
+    }
+    if !o.failure_recordings.is_empty() {
+        println!(
+            "recordings of {} failed case(s) in {}",
+            o.failure_recordings.len(),
+            out.join("failures").display()
+        );
+    }
+    Ok(())
+}
+
+fn merge(dir: &Path) -> Result<(), RunError> {
+    let src = dir.display().to_string();
+    if !dir.is_dir() {
+        return Err(RunError::Input(InputError::plain(&src, "not a directory")));
+    }
+    let found =
+        store::collect(dir, None, None).map_err(|e| RunError::Input(InputError::plain(&src, e)))?;
+    let Some(meta) = found.meta.clone() else {
+        return Err(RunError::Input(InputError::plain(
+            &src,
+            "no sweep results (results*.parquet or parts) found",
+        )));
+    };
+    let rows: Vec<study::Row> = found.rows.into_values().collect();
+    let path = dir.join("results.parquet");
+    study::parquet::write(&path, &meta, &rows).map_err(RunError::Failed)?;
+    println!(
+        "merged {} file(s): {} of {} cases into {}",
+        found.files.len(),
+        rows.len(),
+        meta.cases,
+        path.display()
+    );
+    if rows.len() as u64 == meta.cases {
+        outputs::write_all(dir, &meta, &rows).map_err(RunError::Failed)?;
+        print_groups(&meta, &rows);
+        outputs_line(dir);
+        Ok(())
+    } else {
+        Err(RunError::Failed(format!(
+            "{} case(s) missing: run the missing shards (or --resume them), then merge again",
+            meta.cases - rows.len() as u64
+        )))
+    }
+}
+
+fn report(dir: &Path) -> Result<(), RunError> {
+    let path = dir.join("results.parquet");
+    let (meta, rows) = study::parquet::read(&path)
+        .map_err(|e| RunError::Input(InputError::plain(path.display().to_string(), e)))?;
+    outputs::write_all(dir, &meta, &rows).map_err(RunError::Failed)?;
+    print_groups(&meta, &rows);
+    outputs_line(dir);
+    Ok(())
+}
