@@ -150,10 +150,14 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
     } else {
         store::Found::default()
     };
-    let todo: Vec<u64> = plan
+    let mut todo: Vec<u64> = plan
         .shard(k, n)
         .filter(|i| !done.rows.contains_key(i))
         .collect();
+    // Cases of one repeat share a scene seed, hence a built experiment:
+    // run them together (the order does not change any row).
+    let repeats = plan.file().sweep.repeats.max(1) as u64;
+    todo.sort_by_key(|&i| (i % repeats, i));
     let shard_cases = plan.shard(k, n).count();
     let run_token = format!(
         "{}-{}",

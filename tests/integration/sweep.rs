@@ -458,3 +458,60 @@ fn stability_sweep_finds_the_lambda_tau_c_boundary() {
     }
     assert!(below > 60 && above > 60, "{below} below, {above} above");
 }
+
+/// Repeats change the scene seed, so each needs its own build: a worker
+/// runs the cases of one repeat together (3 builds for 3 repeats on one
+/// job), and the rows do not depend on the number of jobs.
+#[test]
+fn repeats_share_builds_and_rows_do_not_depend_on_jobs() {
+    let d = tmpdir("sweep-repeats");
+    let text = r#"
+[sweep]
+name = "t-repeats"
+base = "robot-vel22-discrete"
+repeats = 3
+set = { "control.iterations" = 5 }
+[[grid]]
+field = "scene.noise_sigma"
+values = [0.0, 3.0]
+"#;
+    let f = write(&d, "s.toml", text);
+    let (one, two) = (d.join("one"), d.join("two"));
+    let out = ok(&dynservo(
+        &[
+            "sweep",
+            &f,
+            "--out",
+            one.to_str().unwrap(),
+            "--jobs",
+            "1",
+            "--quiet",
+        ],
+        &d,
+    ));
+    assert!(out.contains("3 builds, 3 reuses"), "{out}");
+    ok(&dynservo(
+        &[
+            "sweep",
+            &f,
+            "--out",
+            two.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--quiet",
+        ],
+        &d,
+    ));
+    let a = rows(&one.join("results.parquet"));
+    assert_eq!(a, rows(&two.join("results.parquet")));
+    let seeds: Vec<i64> = a
+        .iter()
+        .map(|r| match r.values.last() {
+            Some(dynservo::study::value::Cell::Int(s)) => *s,
+            v => panic!("{v:?}"),
+        })
+        .collect();
+    assert_eq!(seeds, vec![1, 2, 3, 1, 2, 3]);
+    // Noise changes the numbers.
+    assert_ne!(a[0].final_angle_deg, a[3].final_angle_deg);
+}
