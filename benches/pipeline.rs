@@ -8,7 +8,7 @@ fn all(c: &mut Criterion) {
     for mut case in cases {
         let id = case.id();
         let mut g = c.benchmark_group(case.group);
-        if case.group == "scenario" {
+        if case.group == "scenario" || case.group == "sweep" {
             g.sample_size(10);
         }
         g.bench_function(id.trim_start_matches(&format!("{}/", case.group)), |b| {

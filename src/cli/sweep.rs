@@ -196,7 +196,7 @@ fn merge(dir: &Path) -> Result<(), RunError> {
             "no sweep results (results*.parquet or parts) found",
         )));
     };
-    let rows: Vec<study::Row> = found.rows.into_values().collect();
+    let rows: Vec<study::Row> = found.rows.values().cloned().collect();
     let path = dir.join("results.parquet");
     study::parquet::write(&path, &meta, &rows).map_err(RunError::Failed)?;
     println!(
@@ -212,11 +212,45 @@ fn merge(dir: &Path) -> Result<(), RunError> {
         outputs_line(dir);
         Ok(())
     } else {
-        Err(RunError::Failed(format!(
-            "{} case(s) missing: run the missing shards (or --resume them), then merge again",
-            meta.cases - rows.len() as u64
-        )))
+        let missing: Vec<u64> = (0..meta.cases)
+            .filter(|i| !found.rows.contains_key(i))
+            .collect();
+        Err(RunError::Failed(missing_message(&missing, &found.files)))
     }
+}
+
+/// Which cases are missing, and for each shard count seen in the files'
+/// names (`results-K-of-N.parquet`), which shards to (re)run.
+fn missing_message(missing: &[u64], files: &[PathBuf]) -> String {
+    let mut counts: Vec<u64> = files
+        .iter()
+        .filter_map(|p| {
+            let n = p.file_name()?.to_str()?;
+            let n = n.strip_prefix("results-")?.strip_suffix(".parquet")?;
+            n.split_once("-of-")?.1.parse().ok()
+        })
+        .collect();
+    counts.sort_unstable();
+    counts.dedup();
+    let ids: Vec<String> = missing.iter().take(20).map(|i| i.to_string()).collect();
+    let more = if missing.len() > 20 { ", …" } else { "" };
+    let mut m = format!(
+        "{} case(s) missing (case_id {}{more})",
+        missing.len(),
+        ids.join(", ")
+    );
+    for n in counts {
+        let mut shards: Vec<u64> = missing.iter().map(|i| i % n + 1).collect();
+        shards.dedup();
+        shards.sort_unstable();
+        shards.dedup();
+        let list: Vec<String> = shards.iter().map(|k| format!("{k}/{n}")).collect();
+        m.push_str(&format!(
+            "; with {n} shards, run (or --resume) shard {}",
+            list.join(", ")
+        ));
+    }
+    m + "; then merge again"
 }
 
 fn report(dir: &Path) -> Result<(), RunError> {

@@ -742,12 +742,19 @@ fn chart<'a, 'b>(
     x_desc: &str,
     y_desc: &str,
 ) -> Result<Chart<'a, 'b>, String> {
+    // Room for the longest y tick label (e.g. `0.009239`) beside the axis title.
+    let longest = ya
+        .ticks
+        .iter()
+        .map(|v| ya.label(*v).chars().count())
+        .max()
+        .unwrap_or(3) as u32;
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 24))
         .margin(12)
         .margin_right(24)
         .x_label_area_size(54)
-        .y_label_area_size(78)
+        .y_label_area_size(44 + 10 * longest)
         .build_cartesian_2d(xa.spec(), ya.spec())
         .map_err(err)?;
     let fx = |v: &f64| xa.label(*v);

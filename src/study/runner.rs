@@ -143,6 +143,23 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
             "already holds results of shard {k}/{n}: use --resume to complete them, or another --out"
         )));
     }
+    // Shards of another count in the same directory would be merged with
+    // these: say so (the rows are the same; the work may be done twice).
+    let other_counts = store::shard_counts(dir)
+        .into_iter()
+        .filter(|&m| m != n)
+        .collect::<Vec<_>>();
+    if !other_counts.is_empty() && !opts.quiet {
+        eprintln!(
+            "warning: {} also holds results sharded {} way(s); merge keeps one row per case",
+            dir.display(),
+            other_counts
+                .iter()
+                .map(|m| m.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     store::create_dirs(dir).map_err(input)?;
     let meta = meta_of(plan);
     let done = if opts.resume {

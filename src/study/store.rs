@@ -46,7 +46,10 @@ fn shard_prefix(k: u32, n: u32) -> String {
 /// fingerprint differs from `fingerprint` (when given) are an error.
 #[derive(Debug, Default)]
 pub struct Found {
-    /// Rows by case id (the first found is kept).
+    /// Rows by case id. Where a case is found twice (a resumed shard, a
+    /// results file beside its parts, an earlier merge), the first found is
+    /// kept: results files before parts before journals, in file-name order;
+    /// the copies differ only in `wall_time_s`.
     pub rows: BTreeMap<u64, Row>,
     /// The metadata of the first Parquet file.
     pub meta: Option<ResultsMeta>,
@@ -245,6 +248,23 @@ pub fn has_results(dir: &Path, shard: Option<(u32, u32)>) -> bool {
     any_results
         || !list(&dir.join("parts"), |n| own(n)).is_empty()
         || list(&dir.join("journal"), |n| own(n)).iter().any(nonempty)
+}
+
+/// The shard counts `N` of the `results-K-of-N.parquet` files in `dir`.
+pub fn shard_counts(dir: &Path) -> Vec<u32> {
+    let mut v: Vec<u32> = list(dir, |n| {
+        n.starts_with("results-") && n.ends_with(".parquet")
+    })
+    .iter()
+    .filter_map(|p| {
+        let n = p.file_name()?.to_str()?;
+        let n = n.strip_prefix("results-")?.strip_suffix(".parquet")?;
+        n.split_once("-of-")?.1.parse().ok()
+    })
+    .collect();
+    v.sort_unstable();
+    v.dedup();
+    v
 }
 
 /// Merges the rows into `path` and removes the parts and journals of shard

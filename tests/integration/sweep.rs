@@ -515,3 +515,61 @@ values = [0.0, 3.0]
     // Noise changes the numbers.
     assert_ne!(a[0].final_angle_deg, a[3].final_angle_deg);
 }
+
+/// The cluster recipes of docs/STUDIES.md (Slurm job array, Kubernetes
+/// Indexed Job, HyperQueue task array): their own per-task commands, run by
+/// docs/studies/simulate.sh with the variables each engine sets (3 tasks,
+/// one retried), then their merge, equal the unsharded run.
+#[test]
+fn cluster_recipes_merge_to_the_unsharded_rows() {
+    let d = tmpdir("sweep-recipes");
+    let f = write(&d, "s.toml", ROBOT);
+    let whole = d.join("whole");
+    ok(&dynservo(
+        &["sweep", &f, "--out", whole.to_str().unwrap(), "--quiet"],
+        &d,
+    ));
+    let reference = rows(&whole.join("results.parquet"));
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/studies/simulate.sh");
+    for engine in ["slurm", "k8s", "hq"] {
+        let out = d.join(engine);
+        let o = Command::new("bash")
+            .args([script, engine, &f, "3", out.to_str().unwrap()])
+            .env("DYNSERVO", env!("CARGO_BIN_EXE_dynservo"))
+            .current_dir(&d)
+            .output()
+            .unwrap();
+        ok(&o);
+        assert_eq!(rows(&out.join("results.parquet")), reference, "{engine}");
+        for k in 1..=3 {
+            assert!(
+                out.join(format!("results-{k}-of-3.parquet")).is_file(),
+                "{engine} {k}"
+            );
+        }
+    }
+    // A merge with a shard missing names it.
+    let partial = d.join("partial");
+    for k in [1, 3] {
+        ok(&dynservo(
+            &[
+                "sweep",
+                &f,
+                "--shard",
+                &format!("{k}/3"),
+                "--out",
+                partial.to_str().unwrap(),
+                "--quiet",
+            ],
+            &d,
+        ));
+    }
+    let m = dynservo(&["sweep", "merge", partial.to_str().unwrap()], &d);
+    assert_eq!(m.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&m.stderr);
+    assert!(
+        err.contains("4 case(s) missing (case_id 1, 4, 7, 10)"),
+        "{err}"
+    );
+    assert!(err.contains("shard 2/3"), "{err}");
+}
