@@ -227,3 +227,45 @@ pub fn rrd(
     }
     result
 }
+
+/// The source name the sweep target gives its input.
+#[cfg(feature = "study")]
+pub const SWEEP_SOURCE: &str = "fuzz-sweep.toml";
+
+/// Target `sweep`: bytes → UTF-8 → [`crate::study::file::parse_sweep`] →
+/// [`crate::study::Plan::new`] (bases resolved from `scenarios/sweeps/`),
+/// then the first 16 and last 4 cases made and their scenarios built. Each
+/// case has one value per column and its own index; a refused combination
+/// is a message, never a panic. Returns the number of cases.
+#[cfg(feature = "study")]
+pub fn sweep(data: &[u8]) -> Option<Result<u64, InputError>> {
+    use crate::study::{file::parse_sweep, LoadedSweep, Plan};
+    let text = std::str::from_utf8(data).ok()?;
+    let plan = parse_sweep(text, SWEEP_SOURCE).and_then(|file| {
+        Plan::new(LoadedSweep {
+            file,
+            source: SWEEP_SOURCE.into(),
+            base_dir: scenario_dir().join("sweeps"),
+            text: text.into(),
+        })
+    });
+    let plan = match plan {
+        Ok(p) => p,
+        Err(e) => {
+            assert!(!e.to_string().is_empty());
+            return Some(Err(e));
+        }
+    };
+    let n = plan.len();
+    assert!(n >= 1, "a plan without cases");
+    for i in (0..n.min(16)).chain(n.saturating_sub(4).max(16.min(n))..n) {
+        let c = plan.case(i);
+        assert_eq!(c.index, i);
+        assert_eq!(c.values.len(), plan.columns().len(), "case {i}");
+        assert!(!plan.group(&c).is_empty());
+        if let Err(e) = plan.scenario(&c) {
+            assert!(!e.is_empty(), "case {i}: an empty refusal");
+        }
+    }
+    Some(Ok(n))
+}

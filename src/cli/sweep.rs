@@ -17,7 +17,9 @@ pub fn is_sweep(name: &str) -> bool {
 /// and how many cases are refused combinations.
 pub fn validate(name: &str) -> Result<(), RunError> {
     let plan = Plan::new(study::load_sweep(name)?)?;
-    let refused: Vec<(u64, String)> = (0..plan.len())
+    // Every case's scenario is made and checked (the first 100 000).
+    let checked = plan.len().min(100_000);
+    let refused: Vec<(u64, String)> = (0..checked)
         .filter_map(|i| plan.scenario(&plan.case(i)).err().map(|e| (i, e)))
         .collect();
     println!(
@@ -34,6 +36,9 @@ pub fn validate(name: &str) -> Result<(), RunError> {
             "{} case(s) are refused combinations and will be error rows; the first, case {i}: {e}",
             refused.len()
         );
+    }
+    if checked < plan.len() {
+        println!("(the first {checked} cases checked)");
     }
     Ok(())
 }

@@ -141,8 +141,11 @@ impl Range {
         for (k, v) in [("from", self.from), ("to", self.to)] {
             crate::error::finite(k, v)?;
         }
-        if self.steps == 0 {
-            return Err(FieldError::new("steps", "must be ≥ 1"));
+        if self.steps == 0 || self.steps > MAX_CELLS as u32 {
+            return Err(FieldError::new(
+                "steps",
+                format!("must be 1 … {MAX_CELLS} (got {})", self.steps),
+            ));
         }
         if self.scale == Scale::Log && (self.from <= 0.0 || self.to <= 0.0) {
             return Err(FieldError::new(
@@ -202,6 +205,14 @@ impl RandomAxis {
         }
     }
 }
+
+/// The most grid cells a sweep may have (the cells are held in memory; a
+/// sweep of more runs uses `samples` and `repeats`, which are not).
+pub const MAX_CELLS: u64 = 1_000_000;
+
+/// The most cases a sweep may have (ten million: six days of robot runs at
+/// 20 runs/s on one machine; the case list of a shard is held in memory).
+pub const MAX_CASES: u64 = 10_000_000;
 
 /// The fields a misalignment axis can drive.
 pub const MISALIGNMENT_FIELDS: [&str; 2] = ["robot_loop.offset_deg", "kinematic.t0"];
@@ -308,6 +319,30 @@ impl SweepFile {
                 }
                 seen.push(n);
             }
+        }
+        let mut cells: u64 = 1;
+        for (i, g) in self.grid.iter().enumerate() {
+            let n = match (&g.values, &g.range) {
+                (Some(v), _) => v.len() as u64,
+                (None, Some(r)) => r.steps as u64,
+                (None, None) => 1,
+            };
+            cells = cells.saturating_mul(n);
+            if cells > MAX_CELLS {
+                return Err(FieldError::new(
+                    format!("grid[{i}]"),
+                    format!("the grid has more than {MAX_CELLS} cells"),
+                ));
+            }
+        }
+        let cases = cells
+            .saturating_mul(s.samples as u64)
+            .saturating_mul(s.repeats as u64);
+        if cases > MAX_CASES {
+            return Err(FieldError::new(
+                "sweep.samples",
+                format!("the sweep has more than {MAX_CASES} cases"),
+            ));
         }
         for (i, r) in self.random.iter().enumerate() {
             let at = |f: &str, m: String| FieldError::new(format!("random[{i}].{f}"), m);

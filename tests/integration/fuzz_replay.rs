@@ -135,3 +135,13 @@ fn rrd_inputs_replay() {
     let seed = std::fs::read("fuzz/seeds/rrd/tiny-vel22.rrd").unwrap();
     assert_eq!(fuzzing::rrd(&seed).unwrap().iterations, 2);
 }
+
+#[test]
+fn sweep_inputs_replay() {
+    assert!(replay("sweep", fuzzing::sweep) >= 3);
+    // The built-in sweeps (the seeds) expand.
+    for p in files("fuzz/seeds/sweep") {
+        let r = fuzzing::sweep(&std::fs::read(&p).unwrap()).unwrap();
+        assert!(r.is_ok(), "{}: {}", p.display(), r.unwrap_err());
+    }
+}

@@ -1179,3 +1179,90 @@ fn regression_overflowing_rates_leave_no_inlier_weights() {
         assert!(est.inlier_weights().is_none(), "{}", method.name());
     }
 }
+
+// ---------------------------------------------------------------------------
+// Sweep files: mutated built-in sweeps never panic the plan.
+
+/// Cases of the sweep-file property.
+const SWEEP_CASES: u32 = 256;
+
+/// Tokens spliced into sweep files: numbers at the edges, syntax, field
+/// names and keys of the sweep schema.
+const SWEEP_TOKENS: &[&str] = &[
+    "0",
+    "-1",
+    "1e300",
+    "4294967295",
+    "nan",
+    "inf",
+    "0.0",
+    "[]",
+    "[[grid]]",
+    "[[random]]",
+    "[report]",
+    "\"",
+    "=",
+    ",",
+    "]",
+    "{",
+    "}",
+    "\n",
+    "steps = 0",
+    "steps = 1000001",
+    "scale = \"log\"",
+    "from = 0.0",
+    "values = []",
+    "fields = []",
+    "field = \"scenario\"",
+    "field = \"law.lambda\"",
+    "field = \"robot_loop.offset_deg[5]\"",
+    "field = \"a..b\"",
+    "misalignment_deg = [89.9, 0.0]",
+    "uniform = [1.0, 0.0]",
+    "samples = 0",
+    "repeats = 3",
+    "labels = [\"x\"]",
+    "map = [\"kinematic.z0\", \"nope\"]",
+    "x = \"\"",
+    "base = \"nope\"",
+    "base = \"../sweeps/basin-robot.toml\"",
+    "\"scene.seed\" = 1",
+];
+
+#[test]
+fn mutated_sweep_files_are_errors_or_plans_never_panics() {
+    let seeds: Vec<String> = dynservo::study::builtin::BUILTIN
+        .iter()
+        .map(|(_, t)| t.to_string())
+        .collect();
+    let strategy = (
+        0..seeds.len(),
+        proptest::collection::vec((any::<u16>(), 0usize..12, 0..SWEEP_TOKENS.len()), 1..5),
+    );
+    let outcomes = RefCell::new((0usize, 0usize));
+    check("sweep files", SWEEP_CASES, strategy, |(seed, edits)| {
+        let mut text = seeds[seed].clone();
+        for (at, cut, tok) in edits {
+            let mut at = at as usize % (text.len() + 1);
+            while !text.is_char_boundary(at) {
+                at -= 1;
+            }
+            let mut end = (at + cut).min(text.len());
+            while !text.is_char_boundary(end) {
+                end += 1;
+            }
+            text.replace_range(at..end, SWEEP_TOKENS[tok]);
+        }
+        let r = std::panic::catch_unwind(|| dynservo::fuzzing::sweep(text.as_bytes()));
+        ensure!(r.is_ok(), "panicked on:\n{text}");
+        let mut o = outcomes.borrow_mut();
+        match r.unwrap() {
+            Some(Ok(_)) => o.0 += 1,
+            _ => o.1 += 1,
+        }
+        Ok(())
+    });
+    let (plans, errors) = outcomes.into_inner();
+    // Both outcomes are exercised (a mutation that never parses proves little).
+    assert!(plans > 10 && errors > 10, "{plans} plans, {errors} errors");
+}
