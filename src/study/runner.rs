@@ -161,6 +161,12 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
         );
     }
     store::create_dirs(dir).map_err(input)?;
+    let (lock, claimed) = store::ShardLock::acquire(dir, (k, n)).map_err(input)?;
+    if let store::LockOutcome::TakenFromOtherHost(who) = &claimed {
+        eprintln!(
+            "warning: shard {k}/{n} was claimed by {who}; if it still runs, both run the same cases (the merge keeps one row each)"
+        );
+    }
     let meta = meta_of(plan);
     let done = if opts.resume {
         store::collect(dir, Some((k, n)), Some(&meta.fingerprint)).map_err(input)?
@@ -300,6 +306,7 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
     let rows: Vec<Row> = found.rows.into_values().collect();
     let results = dir.join(store::results_name(k, n));
     store::finish_shard(dir, &results, &meta, &rows, k, n).map_err(failed)?;
+    lock.release();
     let complete = n == 1 && rows.len() as u64 == plan.len();
     if complete {
         super::outputs::write_all(dir, &meta, &rows).map_err(failed)?;

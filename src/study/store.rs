@@ -227,6 +227,72 @@ impl ChunkWriter {
     }
 }
 
+/// The name of this host (for shard locks).
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// A claim on shard `K/N` of a directory: `DIR/lock-s<K>of<N>` holding the
+/// host and process id, removed when the shard finishes.
+#[derive(Debug)]
+pub struct ShardLock {
+    path: PathBuf,
+}
+
+/// What [`ShardLock::acquire`] found.
+#[derive(Debug, PartialEq)]
+pub enum LockOutcome {
+    /// The shard was free, or its lock was left by a process of this host
+    /// that no longer runs (killed): taken.
+    Taken,
+    /// The lock is held by a process on another host, which may or may not
+    /// still run: taken anyway (the caller warns).
+    TakenFromOtherHost(String),
+}
+
+impl ShardLock {
+    /// Claims shard `(k, n)` of `dir`. Refused (`Err`) when a live process
+    /// of this host holds it: running a shard twice at once doubles the work.
+    pub fn acquire(dir: &Path, (k, n): (u32, u32)) -> Result<(Self, LockOutcome), String> {
+        let path = dir.join(format!("lock-{}", shard_prefix(k, n).trim_end_matches('-')));
+        let me = (host_name(), std::process::id());
+        let mut outcome = LockOutcome::Taken;
+        if let Ok(text) = fs::read_to_string(&path) {
+            let mut it = text.split_whitespace();
+            let (host, pid) = (
+                it.next().unwrap_or(""),
+                it.next().and_then(|p| p.parse::<u32>().ok()),
+            );
+            if let Some(pid) = pid {
+                // A live dynservo process of this host (a reused pid of
+                // another program does not count).
+                let alive = fs::read(format!("/proc/{pid}/cmdline"))
+                    .is_ok_and(|c| String::from_utf8_lossy(&c).contains("dynservo"));
+                if host == me.0 && pid != me.1 && alive {
+                    return Err(format!(
+                        "shard {k}/{n} is being run by process {pid} on this host ({}); wait for it or stop it",
+                        path.display()
+                    ));
+                }
+                if host != me.0 {
+                    outcome = LockOutcome::TakenFromOtherHost(format!("process {pid} on {host}"));
+                }
+            }
+        }
+        fs::write(&path, format!("{} {}\n", me.0, me.1))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok((Self { path }, outcome))
+    }
+
+    /// Releases the claim.
+    pub fn release(self) {
+        let _ = fs::remove_file(&self.path);
+    }
+}
+
 /// Creates the directory layout (idempotent).
 pub fn create_dirs(dir: &Path) -> Result<(), String> {
     for d in [dir.to_path_buf(), dir.join("parts"), dir.join("journal")] {

@@ -383,6 +383,7 @@ impl RobotExperiment {
         };
         self.arm.clone_from(&self.pristine);
         self.renderer.set_noise_sigma(s.scene.noise_sigma);
+        self.scene.noise_sigma = s.scene.noise_sigma;
         self.renderer.set_frame_index(0);
         let start = self.arm.camera_pose();
         self.velocity = s.run.translation_direction(&start) * s.run.speed;

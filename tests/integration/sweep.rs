@@ -195,8 +195,21 @@ fn sigkilled_sweep_resumes_with_every_case_once() {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+    // The shard is claimed: a second process on it is refused while the
+    // first runs.
+    let twice = dynservo(
+        &["sweep", &f, "--out", out.to_str().unwrap(), "--resume"],
+        &d,
+    );
+    assert_eq!(twice.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(err.contains("is being run by process"), "{err}");
     child.kill().unwrap();
     child.wait().unwrap();
+    assert!(
+        out.join("lock-s1of1").exists(),
+        "a killed run leaves its claim"
+    );
     assert!(!out.join("results.parquet").exists());
     let before = journalled(&out);
     assert!(before < 24, "{before}");
@@ -240,6 +253,7 @@ fn sigkilled_sweep_resumes_with_every_case_once() {
         "every case exactly once, with the numbers of an unbroken run"
     );
     assert!(!out.join("journal").exists() && !out.join("parts").exists());
+    assert!(!out.join("lock-s1of1").exists(), "released at the end");
 }
 
 fn bad(dir: &Path, args: &[&str], expect: &[&str]) {
