@@ -280,7 +280,7 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
                     t0.elapsed().as_secs_f64(),
                 );
                 if tty {
-                    eprint!("\r{line}");
+                    eprint!("\r{line}\x1b[K");
                     let _ = std::io::stderr().flush();
                 } else if last_line.elapsed() >= Duration::from_secs(5) || (all && total > 0) {
                     eprintln!("{line}");

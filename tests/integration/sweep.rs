@@ -587,3 +587,19 @@ fn cluster_recipes_merge_to_the_unsharded_rows() {
     );
     assert!(err.contains("shard 2/3"), "{err}");
 }
+
+/// The sweep file shown in docs/STUDIES.md is a valid sweep file.
+#[test]
+fn the_documented_sweep_file_validates() {
+    let d = tmpdir("sweep-doc");
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/STUDIES.md")).unwrap();
+    let block = doc
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("a toml block in docs/STUDIES.md");
+    let f = write(&d, "doc.toml", block);
+    let out = ok(&dynservo(&["validate", &f], &d));
+    assert!(out.contains("ok (basin-robot:"), "{out}");
+}
