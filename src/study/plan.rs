@@ -47,10 +47,12 @@ pub struct CaseSpec {
 pub struct Plan {
     sweep: LoadedSweep,
     bases: BTreeMap<String, Base>,
-    /// Every grid cell: `(field, value)` assignments in axis order.
-    cells: Vec<Vec<(String, toml::Value)>>,
-    /// Every grid cell: the index of its value on each axis.
-    cell_steps: Vec<Vec<usize>>,
+    /// The grid axes: their fields and their value tuples. Cells are not
+    /// stored: a cell's values come from its index (mixed radix, the last
+    /// axis varying fastest).
+    axes: Vec<(Vec<String>, Vec<Vec<toml::Value>>)>,
+    /// Number of grid cells (the product of the axes' lengths).
+    n_cells: usize,
     /// Per grid axis: its label for each value, when it is in groups.
     group_axes: Vec<Option<Vec<String>>>,
     columns: Vec<Column>,
@@ -213,24 +215,7 @@ impl Plan {
             }
             axes.push((names, tuples));
         }
-        let mut cells: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
-        let mut cell_steps: Vec<Vec<usize>> = vec![Vec::new()];
-        for (names, tuples) in &axes {
-            let mut next = Vec::with_capacity(cells.len() * tuples.len());
-            let mut next_steps = Vec::with_capacity(cells.len() * tuples.len());
-            for (c, st) in cells.iter().zip(&cell_steps) {
-                for (j, t) in tuples.iter().enumerate() {
-                    let mut c = c.clone();
-                    c.extend(names.iter().cloned().zip(t.iter().cloned()));
-                    next.push(c);
-                    let mut st = st.clone();
-                    st.push(j);
-                    next_steps.push(st);
-                }
-            }
-            cells = next;
-            cell_steps = next_steps;
-        }
+        let n_cells = axes.iter().map(|(_, t)| t.len()).product::<usize>();
         // Columns: grid fields, then random ones.
         let mut columns = Vec::new();
         for (names, tuples) in &axes {
@@ -289,15 +274,15 @@ impl Plan {
         let plan = Self {
             sweep,
             bases,
-            cells,
-            cell_steps,
+            axes: Vec::new(),
+            n_cells,
             group_axes,
             columns,
             first_random: n_grid_cols,
             fingerprint,
         };
         plan.check_values(&axes)?;
-        Ok(plan)
+        Ok(Self { axes, ..plan })
     }
 
     /// Each `set` entry and each grid value, written alone into its base,
@@ -349,6 +334,25 @@ impl Plan {
         Ok(())
     }
 
+    /// The index of cell `c`'s value on each grid axis.
+    fn cell_steps(&self, mut c: usize) -> Vec<usize> {
+        let mut steps = vec![0; self.axes.len()];
+        for (k, (_, tuples)) in self.axes.iter().enumerate().rev() {
+            steps[k] = c % tuples.len();
+            c /= tuples.len();
+        }
+        steps
+    }
+
+    /// Cell `c`'s `(field, value)` assignments, in axis order.
+    fn cell(&self, c: usize) -> Vec<(String, toml::Value)> {
+        self.axes
+            .iter()
+            .zip(self.cell_steps(c))
+            .flat_map(|((names, tuples), j)| names.iter().cloned().zip(tuples[j].iter().cloned()))
+            .collect()
+    }
+
     /// The sweep.
     pub fn sweep(&self) -> &LoadedSweep {
         &self.sweep
@@ -366,13 +370,13 @@ impl Plan {
 
     /// Number of grid cells.
     pub fn cells(&self) -> usize {
-        self.cells.len()
+        self.n_cells
     }
 
     /// Number of cases.
     pub fn len(&self) -> u64 {
         let f = &self.sweep.file.sweep;
-        self.cells.len() as u64 * f.samples as u64 * f.repeats as u64
+        self.n_cells as u64 * f.samples as u64 * f.repeats as u64
     }
 
     /// Whether there is no case (an empty grid axis is refused, so never).
@@ -398,7 +402,7 @@ impl Plan {
         let parts: Vec<&str> = self
             .group_axes
             .iter()
-            .zip(&self.cell_steps[case.cell])
+            .zip(&self.cell_steps(case.cell))
             .filter_map(|(labels, &j)| labels.as_ref().map(|l| l[j].as_str()))
             .collect();
         if parts.is_empty() {
@@ -416,7 +420,7 @@ impl Plan {
         let sample = ((index / repeats) % samples) as u32;
         let cell = (index / repeats / samples) as usize;
         let mut values = Vec::with_capacity(self.columns.len());
-        for (k, (_, v)) in self.cells[cell].iter().enumerate() {
+        for (k, (_, v)) in self.cell(cell).iter().enumerate() {
             values.push(cell_of(self.columns[k].kind, v));
         }
         for (r, d) in self.sweep.file.random.iter().zip(self.draws(sample)) {
@@ -469,7 +473,7 @@ impl Plan {
     /// combination that fails the scenario's checks is `Err(message)`.
     fn build(&self, case: &mut CaseSpec) -> Result<LoadedScenario, String> {
         let f = &self.sweep.file;
-        let cell = &self.cells[case.cell];
+        let cell = &self.cell(case.cell);
         let base_name = cell
             .iter()
             .find(|(k, _)| k == "scenario")
