@@ -17,8 +17,8 @@ pub fn is_sweep(name: &str) -> bool {
 /// and how many cases are refused combinations.
 pub fn validate(name: &str) -> Result<(), RunError> {
     let plan = Plan::new(study::load_sweep(name)?)?;
-    // Every case's scenario is made and checked (the first 100 000).
-    let checked = plan.len().min(100_000);
+    // Every case's scenario is made and checked (the first 10 000).
+    let checked = plan.len().min(10_000);
     let refused: Vec<(u64, String)> = (0..checked)
         .filter_map(|i| plan.scenario(&plan.case(i)).err().map(|e| (i, e)))
         .collect();

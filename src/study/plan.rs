@@ -293,24 +293,31 @@ impl Plan {
     ) -> Result<(), InputError> {
         let f = &self.sweep.file;
         let at = |path: String, m: String| self.sweep.error_at(&FieldError::new(path, m));
-        let try_one = |base: &str, assignments: &[(&str, &toml::Value)]| -> Result<(), String> {
-            let mut t = self.bases[base].table.clone();
-            for (k, v) in &f.sweep.set {
-                set_path(&mut t, k, v.clone())?;
-            }
-            for (k, v) in assignments {
-                set_path(&mut t, k, (*v).clone())?;
-            }
-            t.try_into::<Scenario>()
-                .map(|_| ())
-                .map_err(|e| e.message().trim().replace('\n', " "))
-        };
-        if let Err(m) = try_one(&f.sweep.base, &[]) {
+        // Err((true, m)): a path that cannot be written; (false, m): a value
+        // the scenario does not take.
+        let try_one =
+            |base: &str, assignments: &[(&str, &toml::Value)]| -> Result<(), (bool, String)> {
+                let mut t = self.bases[base].table.clone();
+                for (k, v) in &f.sweep.set {
+                    set_path(&mut t, k, v.clone()).map_err(|m| (true, m))?;
+                }
+                for (k, v) in assignments {
+                    set_path(&mut t, k, (*v).clone()).map_err(|m| (true, m))?;
+                }
+                t.try_into::<Scenario>()
+                    .map(|_| ())
+                    .map_err(|e| (false, e.message().trim().replace('\n', " ")))
+            };
+        if let Err((_, m)) = try_one(&f.sweep.base, &[]) {
             return Err(at("sweep.set".into(), m));
         }
         for (i, (names, tuples)) in axes.iter().enumerate() {
             let k_sc = names.iter().position(|n| n == "scenario");
-            for (j, t) in tuples.iter().enumerate() {
+            let g = &f.grid[i];
+            // A range's values are all numbers of one type: its first stands
+            // for all (a range may have 10^6 steps).
+            let n_check = if g.range.is_some() { 1 } else { tuples.len() };
+            for (j, t) in tuples.iter().enumerate().take(n_check) {
                 let base = k_sc.and_then(|k| t[k].as_str()).unwrap_or(&f.sweep.base);
                 let assign: Vec<(&str, &toml::Value)> = names
                     .iter()
@@ -318,15 +325,21 @@ impl Plan {
                     .filter(|(n, _)| *n != "scenario")
                     .map(|(n, v)| (n.as_str(), v))
                     .collect();
-                if let Err(m) = try_one(base, &assign) {
-                    return Err(at(value_path(i, j, 0, 1), m));
+                if let Err((path_err, m)) = try_one(base, &assign) {
+                    let at_path = match (path_err, g.fields.is_some(), g.range.is_some()) {
+                        (true, true, _) => format!("grid[{i}].fields"),
+                        (true, false, _) => format!("grid[{i}].field"),
+                        (false, _, true) => format!("grid[{i}].range"),
+                        (false, _, false) => value_path(i, j, 0, 1),
+                    };
+                    return Err(at(at_path, m));
                 }
             }
         }
         for (i, r) in f.random.iter().enumerate() {
             if let Distribution::Uniform(lo, _) = r.distribution() {
                 let v = toml::Value::Float(lo);
-                if let Err(m) = try_one(&f.sweep.base, &[(&r.field, &v)]) {
+                if let Err((_, m)) = try_one(&f.sweep.base, &[(&r.field, &v)]) {
                     return Err(at(format!("random[{i}].field"), m));
                 }
             }
