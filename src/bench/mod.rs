@@ -53,28 +53,56 @@ pub fn time_case(case: &mut Case, warmup: usize, reps: usize) -> Result<(f64, f6
     Ok((t[t.len() / 2], t[0]))
 }
 
+/// Median and minimum of a list of times, ms.
+fn median_min(mut t: Vec<f64>) -> (f64, f64) {
+    t.sort_by(f64::total_cmp);
+    (t[t.len() / 2], t[0])
+}
+
 /// Prints the table of `dynservo bench`; stops at the first case that fails.
+///
+/// The sweep rows (1 and 2 jobs) are timed interleaved, one call of each in
+/// turn, so that a change of the machine's speed during the bench (a VM's
+/// neighbours) weighs on both and not on their ratio.
 pub fn print_table(quick: bool) -> Result<(), String> {
     let (warmup, reps) = if quick { (2, 10) } else { (10, 100) };
     println!("| group | case | image | median ms | min ms | target ms |");
     println!("|---|---|---|---:|---:|---:|");
-    let mut sweep_ms = Vec::new();
-    for mut c in cases()? {
-        let heavy = c.group == "scenario" || c.group == "sweep";
-        let (m, lo) = if heavy {
-            time_case(&mut c, 1, if quick { 2 } else { 5 })?
-        } else {
-            time_case(&mut c, warmup, reps)?
-        };
+    let row = |c: &Case, m: f64, lo: f64| {
         let size = c.size.map_or("-".to_string(), |(w, h)| format!("{w}×{h}"));
         let target = c.target_ms.map_or("-".to_string(), |t| format!("≤ {t}"));
         println!(
             "| {} | {} | {size} | {m:.3} | {lo:.3} | {target} |",
             c.group, c.name
         );
-        if c.group == "sweep" {
-            sweep_ms.push(m);
+    };
+    let (mut sweeps, others): (Vec<Case>, Vec<Case>) =
+        cases()?.into_iter().partition(|c| c.group == "sweep");
+    for mut c in others {
+        let (m, lo) = if c.group == "scenario" {
+            time_case(&mut c, 1, if quick { 2 } else { 5 })?
+        } else {
+            time_case(&mut c, warmup, reps)?
+        };
+        row(&c, m, lo);
+    }
+    let sweep_reps = if quick { 3 } else { 7 };
+    let mut times = vec![Vec::with_capacity(sweep_reps); sweeps.len()];
+    for rep in 0..=sweep_reps {
+        for (c, t) in sweeps.iter_mut().zip(&mut times) {
+            let s = Instant::now();
+            (c.run)().map_err(|e| format!("{}: {e}", c.id()))?;
+            // The first round warms up.
+            if rep > 0 {
+                t.push(s.elapsed().as_secs_f64() * 1e3);
+            }
         }
+    }
+    let mut sweep_ms = Vec::new();
+    for (c, t) in sweeps.iter().zip(times) {
+        let (m, lo) = median_min(t);
+        row(c, m, lo);
+        sweep_ms.push(m);
     }
     #[cfg(feature = "study")]
     if let [one, two] = sweep_ms[..] {
