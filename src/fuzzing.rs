@@ -259,11 +259,11 @@ pub fn sweep(data: &[u8]) -> Option<Result<u64, InputError>> {
     let n = plan.len();
     assert!(n >= 1, "a plan without cases");
     for i in (0..n.min(16)).chain(n.saturating_sub(4).max(16.min(n))..n) {
-        let c = plan.case(i);
+        let (c, scenario) = plan.case_and_scenario(i);
         assert_eq!(c.index, i);
         assert_eq!(c.values.len(), plan.columns().len(), "case {i}");
         assert!(!plan.group(&c).is_empty());
-        if let Err(e) = plan.scenario(&c) {
+        if let Err(e) = scenario {
             assert!(!e.is_empty(), "case {i}: an empty refusal");
         }
     }

@@ -20,7 +20,7 @@ pub fn validate(name: &str) -> Result<(), RunError> {
     // Every case's scenario is made and checked (the first 10 000).
     let checked = plan.len().min(10_000);
     let refused: Vec<(u64, String)> = (0..checked)
-        .filter_map(|i| plan.scenario(&plan.case(i)).err().map(|e| (i, e)))
+        .filter_map(|i| plan.scenario(i).err().map(|e| (i, e)))
         .collect();
     println!(
         "{}: ok ({}: {} cases, {} cells × {} samples × {} repeats)",
@@ -229,11 +229,7 @@ fn merge(dir: &Path) -> Result<(), RunError> {
 fn missing_message(missing: &[u64], files: &[PathBuf]) -> String {
     let mut counts: Vec<u64> = files
         .iter()
-        .filter_map(|p| {
-            let n = p.file_name()?.to_str()?;
-            let n = n.strip_prefix("results-")?.strip_suffix(".parquet")?;
-            n.split_once("-of-")?.1.parse().ok()
-        })
+        .filter_map(|p| store::shard_count_of(p).map(u64::from))
         .collect();
     counts.sort_unstable();
     counts.dedup();

@@ -97,6 +97,20 @@ impl BuiltWorld {
     }
 }
 
+/// What the robot world needs from a validated scenario.
+pub fn robot_setup(v: &ValidatedScenario) -> RobotSetup<'_> {
+    let sc = v.scenario();
+    RobotSetup {
+        robot: &sc.robot,
+        scene: &sc.scene,
+        estimator: &sc.estimator,
+        run: &sc.robot_loop,
+        detection: sc.detection.as_ref(),
+        camera: v.camera(),
+        base_dir: &v.loaded().base_dir,
+    }
+}
+
 /// Builds the world of a validated scenario.
 pub fn build_world(v: &ValidatedScenario) -> Result<BuiltWorld, InputError> {
     let loaded = v.loaded();
@@ -108,15 +122,7 @@ pub fn build_world(v: &ValidatedScenario) -> Result<BuiltWorld, InputError> {
                 .map_err(|e| at(e.in_section("kinematic")))?,
         ),
         WorldKind::Robot => {
-            let setup = RobotSetup {
-                robot: &sc.robot,
-                scene: &sc.scene,
-                estimator: &sc.estimator,
-                run: &sc.robot_loop,
-                detection: sc.detection.as_ref(),
-                camera: v.camera(),
-                base_dir: &loaded.base_dir,
-            };
+            let setup = robot_setup(v);
             let exp = RobotExperiment::new(&setup).map_err(|e| match e {
                 SetupError::Field(f) => at(f),
                 SetupError::Robot(r) => crate::scenario::robot_input_error(loaded, &r),

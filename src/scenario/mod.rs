@@ -115,41 +115,70 @@ pub fn parse(text: &str, source: &str) -> Result<Scenario, InputError> {
     Ok(scenario)
 }
 
-/// Loads a scenario by built-in name or by path.
-pub fn load(name_or_path: &str) -> Result<LoadedScenario, InputError> {
-    if let Some(text) = builtin::get(name_or_path) {
-        let source = format!("builtin:{name_or_path}");
-        let scenario = parse(text, &source)?;
-        return Ok(LoadedScenario {
-            scenario,
-            source,
-            base_dir: PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+/// A built-in or a file, read as text: what the loaders of scenarios and
+/// sweeps share.
+#[derive(Debug, Clone)]
+pub struct NamedText {
+    /// The text.
+    pub text: String,
+    /// Where it came from, for messages (a path, or `builtin:NAME`).
+    pub source: String,
+    /// The directory relative paths inside it resolve from (the file's; the
+    /// crate root for built-ins).
+    pub base_dir: PathBuf,
+}
+
+/// Reads `name_or_path`: the built-in `get` returns, else the file. `what`
+/// names the kind in the error (`scenario`, `sweep`), `list` the command
+/// that lists the built-ins, `names` their names.
+pub fn read_named(
+    name_or_path: &str,
+    get: impl Fn(&str) -> Option<&'static str>,
+    names: &[&str],
+    what: &str,
+    list: &str,
+) -> Result<NamedText, InputError> {
+    if let Some(text) = get(name_or_path) {
+        return Ok(NamedText {
             text: text.to_string(),
+            source: format!("builtin:{name_or_path}"),
+            base_dir: PathBuf::from(env!("CARGO_MANIFEST_DIR")),
         });
     }
     let path = Path::new(name_or_path);
     let text = std::fs::read_to_string(path).map_err(|e| {
         let hint = if !name_or_path.contains('/') && !name_or_path.ends_with(".toml") {
             format!(
-                " (not a built-in scenario either; `dynservo list` shows them: {})",
-                builtin::names().join(", ")
+                " (not a built-in {what} either; `{list}` shows them: {})",
+                names.join(", ")
             )
         } else {
             String::new()
         };
-        InputError::plain(
-            name_or_path,
-            format!("cannot read scenario file: {e}{hint}"),
-        )
+        InputError::plain(name_or_path, format!("cannot read {what} file: {e}{hint}"))
     })?;
-    let source = path.display().to_string();
-    let scenario = parse(&text, &source)?;
-    let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    Ok(NamedText {
+        text,
+        source: path.display().to_string(),
+        base_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+    })
+}
+
+/// Loads a scenario by built-in name or by path.
+pub fn load(name_or_path: &str) -> Result<LoadedScenario, InputError> {
+    let n = read_named(
+        name_or_path,
+        builtin::get,
+        &builtin::names(),
+        "scenario",
+        "dynservo list",
+    )?;
+    let scenario = parse(&n.text, &n.source)?;
     Ok(LoadedScenario {
         scenario,
-        source,
-        base_dir,
-        text,
+        source: n.source,
+        base_dir: n.base_dir,
+        text: n.text,
     })
 }
 

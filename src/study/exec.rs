@@ -4,10 +4,10 @@
 
 use super::plan::{CaseSpec, Plan};
 use super::row::{Row, WITHIN_DEG};
-use crate::run::{build_world, BuiltWorld};
-use crate::scenario::{validate, ValidatedScenario, WorldKind};
+use crate::run::{build_world, robot_setup, BuiltWorld};
+use crate::scenario::{validate, LoadedScenario, ValidatedScenario, WorldKind};
 use crate::servo::{ControlLoop, RunOutcome, World};
-use crate::world::{RobotExperiment, RobotSetup, SetupError};
+use crate::world::{RobotExperiment, SetupError};
 use std::time::Instant;
 
 /// A worker's state between cases: the last robot experiment it built.
@@ -38,19 +38,6 @@ pub fn time_to_within(o: &RunOutcome) -> Option<f64> {
         // Only the final angle (after the last tick) is below.
         o.records.last().map_or(0.0, |r| r.sim_time)
     })
-}
-
-fn setup_of(v: &ValidatedScenario) -> RobotSetup<'_> {
-    let sc = v.scenario();
-    RobotSetup {
-        robot: &sc.robot,
-        scene: &sc.scene,
-        estimator: &sc.estimator,
-        run: &sc.robot_loop,
-        detection: sc.detection.as_ref(),
-        camera: v.camera(),
-        base_dir: &v.loaded().base_dir,
-    }
 }
 
 /// A row for case `case` with nothing run yet (`status = "error"`).
@@ -85,12 +72,13 @@ impl Worker {
         self.robot = None;
     }
 
-    /// Runs case `case` of `plan` and returns its row. A refused
+    /// Runs case `index` of `plan` and returns its row. A refused
     /// combination or a failed run is a row with `status = "error"`.
-    pub fn run_case(&mut self, plan: &Plan, case: &CaseSpec) -> Row {
+    pub fn run_case(&mut self, plan: &Plan, index: u64) -> Row {
         let t0 = Instant::now();
-        let mut row = empty_row(plan, case);
-        if let Err(e) = self.run_into(plan, case, &mut row) {
+        let (case, scenario) = plan.case_and_scenario(index);
+        let mut row = empty_row(plan, &case);
+        if let Err(e) = scenario.and_then(|sc| self.run_into(sc, &mut row)) {
             row.status = "error".into();
             row.error = Some(e);
         }
@@ -98,8 +86,7 @@ impl Worker {
         row
     }
 
-    fn run_into(&mut self, plan: &Plan, case: &CaseSpec, row: &mut Row) -> Result<(), String> {
-        let loaded = plan.scenario(case)?;
+    fn run_into(&mut self, loaded: LoadedScenario, row: &mut Row) -> Result<(), String> {
         let sc = &loaded.scenario;
         row.law = sc.law.name.name().to_string();
         row.mode = format!("{:?}", sc.control.mode).to_lowercase();
@@ -113,7 +100,7 @@ impl Worker {
                 }
             },
             WorldKind::Robot => {
-                let setup = setup_of(&v);
+                let setup = robot_setup(&v);
                 let reuse = self.robot.as_ref().is_some_and(|e| e.can_restart(&setup));
                 if reuse {
                     let exp = self.robot.as_mut().expect("checked");
@@ -201,14 +188,12 @@ misalignment_deg = [5.0, 40.0]
 "#,
         );
         let mut reused = Worker::default();
-        let rows: Vec<Row> = (0..plan.len())
-            .map(|i| reused.run_case(&plan, &plan.case(i)))
-            .collect();
+        let rows: Vec<Row> = (0..plan.len()).map(|i| reused.run_case(&plan, i)).collect();
         assert_eq!(reused.builds, 1, "one build, then restarts");
         assert_eq!(reused.reuses, plan.len() - 1);
         // In reverse order, each on a fresh worker.
         for i in (0..plan.len()).rev() {
-            let fresh = Worker::default().run_case(&plan, &plan.case(i));
+            let fresh = Worker::default().run_case(&plan, i);
             assert!(fresh.error.is_none(), "{:?}", fresh.error);
             same(&rows[i as usize], &fresh);
         }
@@ -233,8 +218,8 @@ values = ["foe", "vel22"]
 "#,
         );
         let mut w = Worker::default();
-        let ok = w.run_case(&plan, &plan.case(0));
-        let bad = w.run_case(&plan, &plan.case(1));
+        let ok = w.run_case(&plan, 0);
+        let bad = w.run_case(&plan, 1);
         assert!(ok.error.is_none());
         assert_eq!(bad.status, "error");
         let e = bad.error.unwrap();
@@ -251,7 +236,7 @@ name = "k"
 base = "paper-fig10-vel22"
 "#,
         );
-        let row = Worker::default().run_case(&plan, &plan.case(0));
+        let row = Worker::default().run_case(&plan, 0);
         assert!(row.converged);
         let t = row.time_to_2deg_s.unwrap();
         assert!(t > 0.0 && t < row.iterations.unwrap() as f64, "{t}");

@@ -389,18 +389,7 @@ pub(crate) struct MapData {
     pub boundary: Option<Vec<(f64, f64)>>,
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
-}
+use super::outputs::median;
 
 /// The map of `meta.report.map`; `Err` says why it cannot be drawn.
 pub(crate) fn map_data(meta: &ResultsMeta, rows: &[Row]) -> Result<MapData, String> {
@@ -1178,38 +1167,27 @@ fn draw_map_side(area: &Area<'_>, shown: [bool; 4]) -> Result<(), String> {
     let dark = RGBColor(25, 25, 25).stroke_width(2);
     let item =
         |y: i32, text: &str| key.draw(&Text::new(text.to_string(), (x + 34, y), font.clone()));
-    if none {
-        y += 28;
+    // A swatch with one diagonal (some runs failed) or both (none converged).
+    let swatch = |y: i32, both: bool, text: &str| -> Result<(), String> {
         key.draw(&Rectangle::new(
             [(x, y - 9), (x + 24, y + 9)],
             RGBColor(244, 109, 67).filled(),
         ))
         .map_err(err)?;
-        key.draw(&PathElement::new(
-            vec![(x + 5, y - 5), (x + 19, y + 5)],
-            dark,
-        ))
-        .map_err(err)?;
-        key.draw(&PathElement::new(
-            vec![(x + 5, y + 5), (x + 19, y - 5)],
-            dark,
-        ))
-        .map_err(err)?;
-        item(y, "no case converged").map_err(err)?;
+        let rising = vec![(x + 5, y + 5), (x + 19, y - 5)];
+        let falling = vec![(x + 5, y - 5), (x + 19, y + 5)];
+        for line in std::iter::once(falling).filter(|_| both).chain([rising]) {
+            key.draw(&PathElement::new(line, dark)).map_err(err)?;
+        }
+        item(y, text).map_err(err)
+    };
+    if none {
+        y += 28;
+        swatch(y, true, "no case converged")?;
     }
     if partial {
         y += 28;
-        key.draw(&Rectangle::new(
-            [(x, y - 9), (x + 24, y + 9)],
-            RGBColor(244, 109, 67).filled(),
-        ))
-        .map_err(err)?;
-        key.draw(&PathElement::new(
-            vec![(x + 5, y + 5), (x + 19, y - 5)],
-            dark,
-        ))
-        .map_err(err)?;
-        item(y, "some did not converge").map_err(err)?;
+        swatch(y, false, "some did not converge")?;
     }
     if boundary {
         y += 28;

@@ -6,7 +6,7 @@ use crate::error::FieldError;
 use crate::scenario::InputError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// A whole sweep file, as read from TOML.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -464,34 +464,18 @@ pub fn is_sweep_text(text: &str) -> bool {
 
 /// Loads a sweep by built-in name or by path.
 pub fn load_sweep(name_or_path: &str) -> Result<LoadedSweep, InputError> {
-    if let Some(text) = super::builtin::get(name_or_path) {
-        let source = format!("builtin:{name_or_path}");
-        let file = parse_sweep(text, &source)?;
-        return Ok(LoadedSweep {
-            file,
-            source,
-            base_dir: PathBuf::from(env!("CARGO_MANIFEST_DIR")),
-            text: text.to_string(),
-        });
-    }
-    let path = Path::new(name_or_path);
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        let hint = if !name_or_path.contains('/') && !name_or_path.ends_with(".toml") {
-            format!(
-                " (not a built-in sweep either; `dynservo sweep --list` shows them: {})",
-                super::builtin::names().join(", ")
-            )
-        } else {
-            String::new()
-        };
-        InputError::plain(name_or_path, format!("cannot read sweep file: {e}{hint}"))
-    })?;
-    let source = path.display().to_string();
-    let file = parse_sweep(&text, &source)?;
+    let n = crate::scenario::read_named(
+        name_or_path,
+        super::builtin::get,
+        &super::builtin::names(),
+        "sweep",
+        "dynservo sweep --list",
+    )?;
+    let file = parse_sweep(&n.text, &n.source)?;
     Ok(LoadedSweep {
         file,
-        source,
-        base_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-        text,
+        source: n.source,
+        base_dir: n.base_dir,
+        text: n.text,
     })
 }

@@ -427,6 +427,12 @@ impl Plan {
 
     /// Case `index` (< [`Plan::len`]) with its values.
     pub fn case(&self, index: u64) -> CaseSpec {
+        self.case_and_scenario(index).0
+    }
+
+    /// Case `index` with its values, and the scenario it runs (or why the
+    /// combination is refused): one making of the scenario for both.
+    pub fn case_and_scenario(&self, index: u64) -> (CaseSpec, Result<LoadedScenario, String>) {
         let f = &self.sweep.file.sweep;
         let (samples, repeats) = (f.samples as u64, f.repeats as u64);
         let repeat = (index % repeats) as u32;
@@ -461,8 +467,8 @@ impl Plan {
         // The derived columns (pan/tilt, t0, scene seed) come from the
         // scenario the case runs; a case whose scenario cannot be made
         // leaves them null.
-        let _ = self.build(&mut case);
-        case
+        let scenario = self.build(&mut case);
+        (case, scenario)
     }
 
     /// The random draws of sample `s`, one per random axis.
@@ -559,10 +565,9 @@ impl Plan {
         Ok(loaded)
     }
 
-    /// The scenario a case runs, or why the combination is refused.
-    pub fn scenario(&self, case: &CaseSpec) -> Result<LoadedScenario, String> {
-        let mut c = case.clone();
-        self.build(&mut c)
+    /// The scenario case `index` runs, or why the combination is refused.
+    pub fn scenario(&self, index: u64) -> Result<LoadedScenario, String> {
+        self.case_and_scenario(index).1
     }
 }
 
@@ -698,10 +703,10 @@ uniform = [0.02, 0.08]
     fn misalignment_is_in_range_and_applied() {
         let a = plan(TEXT).unwrap();
         for i in 0..a.len() {
-            let c = a.case(i);
+            let (c, sc) = a.case_and_scenario(i);
             let m = c.values[2].as_f64().unwrap();
             assert!((5.0..60.0).contains(&m), "{m}");
-            let sc = a.scenario(&c).unwrap().scenario;
+            let sc = sc.unwrap().scenario;
             let [pan, tilt] = sc.robot_loop.offset_deg;
             assert_eq!(c.values[4], Cell::Float(pan));
             assert_eq!(c.values[5], Cell::Float(tilt));

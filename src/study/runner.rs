@@ -227,20 +227,19 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
                 while !stop.load(Ordering::SeqCst) {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(&index) = todo.get(i) else { break };
-                    let case = plan.case(index);
                     let row = match catch_unwind(AssertUnwindSafe(|| {
                         fault_injection(index);
-                        worker.run_case(plan, &case)
+                        worker.run_case(plan, index)
                     })) {
                         Ok(r) => r,
                         Err(p) => {
                             worker.forget();
-                            panic_row(plan, &case, &panic_message(p.as_ref()))
+                            panic_row(plan, index, &panic_message(p.as_ref()))
                         }
                     };
                     if opts.record_failures && !row.converged {
                         let rec =
-                            catch_unwind(AssertUnwindSafe(|| record_failure(plan, &case, dir)));
+                            catch_unwind(AssertUnwindSafe(|| record_failure(plan, index, dir)));
                         if let Ok(Some(p)) = rec {
                             failures.lock().expect("no panic holds it").push(p);
                         }
@@ -352,7 +351,7 @@ pub fn run_in_memory(plan: &Plan, jobs: usize) -> Vec<Row> {
                     if i >= plan.len() {
                         break;
                     }
-                    let row = worker.run_case(plan, &plan.case(i));
+                    let row = worker.run_case(plan, i);
                     rows.lock().expect("no panic holds it").push(row);
                 }
             });
@@ -364,19 +363,19 @@ pub fn run_in_memory(plan: &Plan, jobs: usize) -> Vec<Row> {
 }
 
 /// The row of a case whose run panicked.
-fn panic_row(plan: &Plan, case: &super::plan::CaseSpec, msg: &str) -> Row {
-    let mut row = super::exec::empty_row(plan, case);
+fn panic_row(plan: &Plan, index: u64, msg: &str) -> Row {
+    let mut row = super::exec::empty_row(plan, &plan.case(index));
     row.error = Some(format!("panic: {msg}"));
     row
 }
 
 /// Re-runs a case that did not converge with a recording (the runs are
 /// deterministic: the recording shows the run of the row).
-fn record_failure(plan: &Plan, case: &super::plan::CaseSpec, dir: &Path) -> Option<PathBuf> {
-    let loaded = plan.scenario(case).ok()?;
+fn record_failure(plan: &Plan, index: u64, dir: &Path) -> Option<PathBuf> {
+    let loaded = plan.scenario(index).ok()?;
     let fdir = dir.join("failures");
     std::fs::create_dir_all(&fdir).ok()?;
-    let out = fdir.join(format!("case{:06}.rrd", case.index));
+    let out = fdir.join(format!("case{index:06}.rrd"));
     let opts = crate::run::RunOptions {
         out: Some(out.clone()),
         ..Default::default()

@@ -316,18 +316,19 @@ pub fn has_results(dir: &Path, shard: Option<(u32, u32)>) -> bool {
         || list(&dir.join("journal"), |n| own(n)).iter().any(nonempty)
 }
 
+/// The shard count `N` of a `results-K-of-N.parquet` file's name.
+pub fn shard_count_of(path: &Path) -> Option<u32> {
+    let n = path.file_name()?.to_str()?;
+    let n = n.strip_prefix("results-")?.strip_suffix(".parquet")?;
+    n.split_once("-of-")?.1.parse().ok()
+}
+
 /// The shard counts `N` of the `results-K-of-N.parquet` files in `dir`.
 pub fn shard_counts(dir: &Path) -> Vec<u32> {
-    let mut v: Vec<u32> = list(dir, |n| {
-        n.starts_with("results-") && n.ends_with(".parquet")
-    })
-    .iter()
-    .filter_map(|p| {
-        let n = p.file_name()?.to_str()?;
-        let n = n.strip_prefix("results-")?.strip_suffix(".parquet")?;
-        n.split_once("-of-")?.1.parse().ok()
-    })
-    .collect();
+    let mut v: Vec<u32> = list(dir, |n| n.starts_with("results-"))
+        .iter()
+        .filter_map(|p| shard_count_of(p))
+        .collect();
     v.sort_unstable();
     v.dedup();
     v
