@@ -308,7 +308,26 @@ pub fn blueprint(spec: &LayoutSpec, data: &LayoutData) -> (Blueprint, Properties
             .into()
     };
     let timeline = if spec.robot { "sim_time" } else { "iteration" };
-    let bp = Blueprint::new(root)
+    // Robot runs open on their last frame (the aligned camera, the last
+    // segmentation); the plots show the whole run.
+    let play = if spec.robot {
+        PlayState::Following
+    } else {
+        PlayState::Paused
+    };
+    let bp = quiet_blueprint(root, timeline, play);
+    (bp, props)
+}
+
+/// A blueprint of `root` alone (no automatic views) with the side panels
+/// and the time panel collapsed, on `timeline` in `play` state: how every
+/// recording of dynservo opens.
+pub(crate) fn quiet_blueprint(
+    root: impl Into<ContainerLike>,
+    timeline: &str,
+    play: PlayState,
+) -> Blueprint {
+    Blueprint::new(root)
         .with_auto_views(false)
         .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
         .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
@@ -316,15 +335,8 @@ pub fn blueprint(spec: &LayoutSpec, data: &LayoutData) -> (Blueprint, Properties
             TimePanel::new()
                 .with_state(PanelState::Collapsed)
                 .with_timeline(timeline)
-                // Robot runs open on their last frame (the aligned camera,
-                // the last segmentation); the plots show the whole run.
-                .with_play_state(if spec.robot {
-                    PlayState::Following
-                } else {
-                    PlayState::Paused
-                }),
-        );
-    (bp, props)
+                .with_play_state(play),
+        )
 }
 
 /// Sends the blueprint of `spec` to `rec`, with its view properties logged

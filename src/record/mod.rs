@@ -45,7 +45,7 @@ use std::path::{Path, PathBuf};
 pub use layout::{blueprint, views, LayoutData, LayoutSpec, ViewSpec};
 // The sweep comparison (`crate::study::compare`) sends its own blueprint.
 #[cfg(feature = "study")]
-pub(crate) use layout::{send_with_properties, Properties};
+pub(crate) use layout::{quiet_blueprint, send_with_properties, Properties};
 pub use sink::RecordingSink;
 
 /// Why a recording could not be written.

@@ -29,11 +29,11 @@ use super::figure::{
 };
 use super::row::{ResultsMeta, Row};
 use super::value::short_float;
-use crate::record::{send_with_properties, Properties};
-use rerun::blueprint::components::{PanelState, PlayState};
+use crate::record::{quiet_blueprint, send_with_properties, Properties};
+use rerun::blueprint::components::PlayState;
 use rerun::blueprint::{
-    BarChartView, Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Tabs,
-    TextDocumentView, TimePanel, TimeSeriesView, Vertical,
+    BarChartView, Blueprint, ContainerLike, Horizontal, Tabs, TextDocumentView, TimeSeriesView,
+    Vertical,
 };
 use rerun::components::MarkerShape;
 use rerun::datatypes::{TimeInt, TimeRange, TimeRangeBoundary};
@@ -377,16 +377,11 @@ fn blueprint(meta: &ResultsMeta, timeline: &str, span: (i64, i64)) -> (Blueprint
         .with_contents(["/summary"])
         .into();
     let top = Horizontal::new([success, Tabs::new([hist, cdf]).into()]);
-    let bp = Blueprint::new(Vertical::new([top.into(), summary]).with_row_shares([0.7, 0.3]))
-        .with_auto_views(false)
-        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
-        .with_time_panel(
-            TimePanel::new()
-                .with_state(PanelState::Collapsed)
-                .with_timeline(timeline)
-                .with_play_state(PlayState::Paused),
-        );
+    let bp = quiet_blueprint(
+        Vertical::new([top.into(), summary]).with_row_shares([0.7, 0.3]),
+        timeline,
+        PlayState::Paused,
+    );
     (bp, props)
 }
 
