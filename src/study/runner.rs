@@ -160,6 +160,14 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
                 .join(", ")
         );
     }
+    // Everything that can refuse the directory comes before anything is
+    // written into it.
+    let meta = meta_of(plan);
+    let done = if opts.resume {
+        store::collect(dir, Some((k, n)), Some(&meta.fingerprint)).map_err(input)?
+    } else {
+        store::Found::default()
+    };
     store::create_dirs(dir).map_err(input)?;
     let (lock, claimed) = store::ShardLock::acquire(dir, (k, n)).map_err(input)?;
     if let store::LockOutcome::TakenFromOtherHost(who) = &claimed {
@@ -167,12 +175,6 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<SweepOutcome, RunEr
             "warning: shard {k}/{n} was claimed by {who}; if it still runs, both run the same cases (the merge keeps one row each)"
         );
     }
-    let meta = meta_of(plan);
-    let done = if opts.resume {
-        store::collect(dir, Some((k, n)), Some(&meta.fingerprint)).map_err(input)?
-    } else {
-        store::Found::default()
-    };
     let mut todo: Vec<u64> = plan
         .shard(k, n)
         .filter(|i| !done.rows.contains_key(i))

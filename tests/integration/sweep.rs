@@ -336,11 +336,40 @@ fn bad_sweep_input_exits_2_located() {
         "other.toml",
         &ROBOT.replace("samples = 6", "samples = 2"),
     );
+    let before: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     bad(
         &d,
         &["sweep", &other, "--out", out.to_str().unwrap(), "--resume"],
         &["fingerprint"],
     );
+    let after: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(before, after, "a refused resume leaves no file behind");
+    // A refused sweep file creates no output directory.
+    let fresh = d.join("never");
+    bad(
+        &d,
+        &["sweep", &typo, "--out", fresh.to_str().unwrap()],
+        &["typo.toml"],
+    );
+    bad(
+        &d,
+        &[
+            "sweep",
+            &f,
+            "--shard",
+            "9/3",
+            "--out",
+            fresh.to_str().unwrap(),
+        ],
+        &["--shard"],
+    );
+    assert!(!fresh.exists());
 }
 
 #[test]
