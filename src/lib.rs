@@ -15,6 +15,7 @@ pub mod cli;
 pub mod control;
 pub mod detect;
 pub mod error;
+pub mod filter;
 /// Harnesses of the fuzz targets (`fuzz/`), shared with the replay test.
 #[doc(hidden)]
 pub mod fuzzing;

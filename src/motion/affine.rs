@@ -70,6 +70,23 @@ pub struct AffineFit {
     /// `[q1, q2]` of the quadratic planar model (focal units⁻¹ per frame;
     /// see `crate::motion::quadratic`); `None` for the affine model.
     pub quadratic: Option<[f64; 2]>,
+    /// The `a1 … a6` block of the inverse (weighted) normal matrix `N⁻¹`
+    /// of the last solve, focal units² per frame² per (gray level per
+    /// frame)²: the parameter covariance for unit residual variance (for the
+    /// quadratic model, the marginal of the 8 × 8 inverse).
+    pub normal_inverse: Matrix6<f64>,
+    /// The residual scale `σ̂` of the fit, gray levels per frame: the robust
+    /// scale (1.4826 · MAD) of the Tukey IRLS, or the RMS residual of plain
+    /// least squares; `None` when the method did not compute it.
+    pub scale: Option<f64>,
+}
+
+impl AffineFit {
+    /// The covariance `σ̂² N⁻¹` of `a1 … a6` (focal units² per frame²),
+    /// when the residual scale is known.
+    pub fn covariance(&self) -> Option<Matrix6<f64>> {
+        self.scale.map(|s| self.normal_inverse * (s * s))
+    }
 }
 
 /// Limits that turn a fit into a [`Degeneracy`].
@@ -626,6 +643,8 @@ impl Moments {
             pixels_used,
             condition,
             quadratic: None,
+            normal_inverse: normal_inverse(&n).fixed_view::<6, 6>(0, 0).into_owned(),
+            scale: None,
         })
     }
 }
@@ -703,6 +722,64 @@ pub fn parameter_units(cam: &Intrinsics) -> [f64; 6] {
     [1.0, 1.0 / rx, 1.0 / ry, 1.0, 1.0 / rx, 1.0 / ry]
 }
 
+/// `N⁻¹` of a symmetric positive definite normal matrix, through Jacobi
+/// equilibration (as [`solve_equilibrated`]); zeros when it is not
+/// positive definite (the solvers refuse such a matrix before).
+pub fn normal_inverse<const D: usize>(
+    n: &nalgebra::SMatrix<f64, D, D>,
+) -> nalgebra::SMatrix<f64, D, D> {
+    let d =
+        nalgebra::SVector::<f64, D>::from_fn(|k, _| 1.0 / n[(k, k)].max(f64::MIN_POSITIVE).sqrt());
+    let c = nalgebra::SMatrix::<f64, D, D>::from_fn(|a, b| n[(a, b)] * d[a] * d[b]);
+    match c.cholesky() {
+        Some(ch) => {
+            let ci = ch.inverse();
+            nalgebra::SMatrix::<f64, D, D>::from_fn(|a, b| ci[(a, b)] * d[a] * d[b])
+        }
+        None => nalgebra::SMatrix::<f64, D, D>::zeros(),
+    }
+}
+
+/// The RMS residual `sqrt(Σ r² / (n − p))` of a fit over the samples of
+/// `d` above `threshold`, `r = Ix u + Iy v + It` with `(u, v)` the fitted
+/// flow (affine, or quadratic with `q`) in pixels per frame: the residual
+/// scale of plain least squares, gray levels per frame. `xs` from
+/// [`column_positions`].
+pub fn residual_scale(
+    d: &Derivatives,
+    cam: &Intrinsics,
+    threshold: f64,
+    xs: &[f32],
+    fit: &AffineFit,
+) -> Option<f64> {
+    let thr2 = (threshold * threshold) as f32;
+    let a = &fit.params.0;
+    let q = fit.quadratic.unwrap_or([0.0; 2]);
+    let off = d.offset();
+    let (mut sum, mut n) = (0f64, 0usize);
+    for j in 0..d.height {
+        let y = (j as f64 + off - cam.cy) / cam.fy;
+        let base = j * d.width;
+        for (i, &x) in xs.iter().enumerate().take(d.width) {
+            let s = base + i;
+            let (gx, gy) = (d.ix[s], d.iy[s]);
+            if gx * gx + gy * gy > thr2 {
+                let x = x as f64;
+                let r = q[0] * x + q[1] * y;
+                let u = a[0] + a[1] * x + a[2] * y + x * r;
+                let v = a[3] + a[4] * x + a[5] * y + y * r;
+                let res = gx as f64 * cam.fx * u + gy as f64 * cam.fy * v + d.it[s] as f64;
+                sum += res * res;
+                n += 1;
+            }
+        }
+    }
+    let p = if fit.quadratic.is_some() { 8 } else { 6 };
+    (n > p)
+        .then(|| (sum / (n - p) as f64).sqrt())
+        .filter(|s| s.is_finite())
+}
+
 /// Plain least squares of §5.3 over the whole derivative grid: every sample
 /// with `|∇I| > threshold` (gray levels per pixel) has weight 1. `xs` is a
 /// reused buffer. Returns a displacement per frame.
@@ -731,11 +808,15 @@ impl super::PairMethod for PlainLeastSquares {
     fn fit(ctx: &mut super::PairContext<'_>) -> Result<super::Fitted, Degeneracy> {
         let (d, k, cfg) = (ctx.deriv, ctx.cam, ctx.cfg);
         let (thr, lim) = (cfg.gradient_threshold, cfg.limits());
-        let fit = if cfg.model == super::MotionModel::Quadratic {
+        let mut fit = if cfg.model == super::MotionModel::Quadratic {
             super::quadratic::quadratic_ls(d, k, thr, lim, ctx.xs)?
         } else {
             affine_ls(d, k, thr, lim, ctx.xs)?
         };
+        if cfg.filter.enabled {
+            // Only the filter reads the covariance: the pass is skipped otherwise.
+            fit.scale = residual_scale(d, k, thr, ctx.xs, &fit);
+        }
         Ok(super::Fitted::Affine(fit))
     }
 }

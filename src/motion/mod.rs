@@ -185,6 +185,11 @@ pub struct EstimatorConfig {
     pub foe: FoeConfig,
     /// Robust estimator options.
     pub robust: RobustConfig,
+    /// The temporal filter of the observations (`[estimator.filter]`, off
+    /// by default; see [`crate::filter`]). Run by the robot world between
+    /// the estimator and the law.
+    #[serde(skip_serializing_if = "crate::filter::FilterConfig::is_default")]
+    pub filter: crate::filter::FilterConfig,
 }
 
 impl Default for EstimatorConfig {
@@ -198,6 +203,7 @@ impl Default for EstimatorConfig {
             max_condition: 1e4,
             foe: FoeConfig::default(),
             robust: RobustConfig::default(),
+            filter: crate::filter::FilterConfig::default(),
         }
     }
 }
@@ -233,6 +239,7 @@ impl EstimatorConfig {
         }
         self.foe.validate().map_err(|e| e.in_section("foe"))?;
         self.robust.validate().map_err(|e| e.in_section("robust"))?;
+        self.filter.validate().map_err(|e| e.in_section("filter"))?;
         Ok(())
     }
 
@@ -262,6 +269,11 @@ pub struct Estimate {
     pub pixels_used: usize,
     /// Condition number of the normal equations (affine methods).
     pub condition: Option<f64>,
+    /// Covariance `σ̂² N⁻¹` of `a1 … a6`, focal units² per unit time²
+    /// (affine methods that computed the residual scale: the robust one
+    /// always, plain least squares with `[estimator.filter]` on; see
+    /// [`AffineFit::covariance`]).
+    pub covariance: Option<nalgebra::Matrix6<f64>>,
 }
 
 /// The estimator: configuration, intrinsics and every buffer, reused.
@@ -433,6 +445,7 @@ impl Estimator {
                 quadratic: None,
                 pixels_used,
                 condition: None,
+                covariance: None,
             }),
             Fitted::Affine(fit) => {
                 // Per unit time: a tiny interval can overflow what was
@@ -461,6 +474,10 @@ impl Estimator {
                     quadratic,
                     pixels_used: fit.pixels_used,
                     condition: Some(fit.condition),
+                    covariance: fit
+                        .covariance()
+                        .map(|c| c / (frame_interval * frame_interval))
+                        .filter(|c| c.iter().all(|v| v.is_finite())),
                 })
             }
         }

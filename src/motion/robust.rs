@@ -405,7 +405,8 @@ impl RobustEstimator {
                 }
             }
         }
-        let fit = last?;
+        let mut fit = last?;
+        fit.scale = scale.is_finite().then_some(scale as f64);
         if !fit.params.is_finite() {
             return Err(Degeneracy::NonFinite {
                 what: "robust affine parameters",

@@ -34,6 +34,9 @@ pub struct LayoutSpec {
     pub affine: bool,
     /// `[detection]` is on: the segmentation view and the detection metrics.
     pub detection: bool,
+    /// `[estimator.filter]` is on: the filtered-against-raw and innovation
+    /// views, the first tab of robot runs.
+    pub filter: bool,
 }
 
 /// A view of the layout: its title and the entity paths it shows (with
@@ -199,6 +202,21 @@ fn report_views() -> [ViewSpec; 4] {
     ]
 }
 
+/// The filter's two views (issue 13): what the law gets against the raw
+/// estimate, and the innovation against its χ² gate.
+fn filter_views() -> [ViewSpec; 2] {
+    [
+        ViewSpec::series(
+            "Filter: raw (thin) vs filtered (thick) estimate",
+            &["/plots/filter/**"],
+        ),
+        ViewSpec::series(
+            "Filter innovation: Mahalanobis d² vs χ² gate (above: gated)",
+            &["/plots/innovation/**"],
+        ),
+    ]
+}
+
 /// The views beside (kinematic) or below (robot) the report plots.
 fn extra_views(spec: &LayoutSpec) -> Vec<ViewSpec> {
     let mut v = Vec::new();
@@ -270,6 +288,9 @@ pub fn views(spec: &LayoutSpec) -> Vec<ViewSpec> {
         v.push(world_view());
         v.extend(camera_views(spec));
     }
+    if spec.robot && spec.filter {
+        v.extend(filter_views());
+    }
     v.extend(report_views());
     v.extend(extra_views(spec));
     v
@@ -292,7 +313,14 @@ pub fn blueprint(spec: &LayoutSpec, data: &LayoutData) -> (Blueprint, Properties
         let four = Grid::new(report.iter().map(|v| v.view_with(data, &mut props)))
             .with_grid_columns(4)
             .with_name("Report figure (Figs. 13–15)");
-        let mut tabs: Vec<ContainerLike> = vec![four.into()];
+        let mut tabs: Vec<ContainerLike> = Vec::new();
+        if spec.filter {
+            let f = Grid::new(filter_views().iter().map(|v| v.view_with(data, &mut props)))
+                .with_grid_columns(2)
+                .with_name("Filter (issue 13): raw vs filtered, innovation");
+            tabs.push(f.into());
+        }
+        tabs.push(four.into());
         tabs.extend(extras.iter().map(|v| v.view_with(data, &mut props)));
         let world = world_view().view_with(data, &mut props);
         let top = Horizontal::new([world, stack(&camera_views(spec), data, &mut props)])

@@ -13,7 +13,9 @@
 //! | `plots/foe/{x,y}`, `plots/foe_true/{x,y}` | observed and true FOE (focal units) |
 //! | `plots/affine/{a1…a6}`, `plots/tau/tau_c` | affine parameters and the observed τc |
 //! | `plots/tau/tau_c_true` | true τc = Z0/W, Z0 the depth along the optical axis (robot world: a parry3d ray cast on the scene) |
-//! | `events` | degeneracies and the final status, as text log |
+//! | `plots/filter/{raw,filtered}_{uz,vz}` | with `[estimator.filter]`: `U/Z0 = −a1 − B_obs`, `V/Z0 = −a4 + A_obs` raw and filtered (FOE law: `{raw,filtered}_{x,y}`) |
+//! | `plots/innovation/{d2,gate}` | the filter's squared Mahalanobis innovation and its χ² gate |
+//! | `events` | degeneracies, gated measurements and filter restarts, and the final status, as text log |
 //!
 //! A blueprint lays out the report's four plots (translation, rotation, task
 //! function, angle). [`inspect`] reads a recording back with rerun's own
@@ -31,6 +33,7 @@
 //! differ from run to run; the contents do not.
 
 mod determinism;
+mod filter;
 pub mod inspect;
 mod layout;
 mod sink;

@@ -75,6 +75,9 @@ impl Sink<RobotExperiment> for RecordingSink {
         rec.log_pinhole(w.camera());
         let c = w.arm().camera_pose().translation;
         rec.set_view_target([c.x, c.y, c.z]);
+        if w.filter().is_some() {
+            rec.log_filter_styles();
+        }
     }
 
     fn tick(&mut self, r: &TickRecord, w: &RobotExperiment) {
@@ -82,6 +85,9 @@ impl Sink<RobotExperiment> for RecordingSink {
         let camera = w.camera();
         let pose0 = w.pair_poses()[0].0;
         rec.log_tick(r);
+        if let Some(step) = w.filter().and_then(|f| f.last()) {
+            rec.log_filter(step, &w.estimator().config().filter, r.iteration);
+        }
         w.frames()[0].to_u8_into(&mut self.image_u8);
         rec.log_camera(&pose0, camera, &self.image_u8);
         if let (Some(det), Some(metrics)) = (w.detector(), w.detection_metrics()) {

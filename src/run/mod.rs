@@ -306,5 +306,6 @@ pub fn layout_of(v: &ValidatedScenario) -> crate::record::LayoutSpec {
         foe_law: needs == crate::observation::ObservationKind::Foe,
         affine: needs != crate::observation::ObservationKind::Foe,
         detection: sc.detection.is_some(),
+        filter: sc.scenario.world == WorldKind::Robot && sc.estimator.filter.enabled,
     }
 }

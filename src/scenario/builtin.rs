@@ -29,6 +29,8 @@ builtins!(
     "detect-aligned-lateral",
     "detect-aligned-approaching",
     "detect-static",
+    "robot-vel22-continuous-filtered",
+    "robot-vel22-moving-box-filtered",
 );
 
 /// The default scenario run by README's first command.

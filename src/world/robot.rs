@@ -24,6 +24,7 @@
 use crate::camera::{FocalPoint, Intrinsics, Pose};
 use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector, Region};
 use crate::error::{finite, positive, FieldError};
+use crate::filter::ObservationFilter;
 use crate::motion::{Estimator, EstimatorConfig};
 use crate::observation::{ObservationKind, PanTilt};
 use crate::render::{Frame, Renderer};
@@ -259,6 +260,13 @@ pub struct RobotExperiment {
     limit_stop: Option<JointLimitStop>,
     /// Joint positions at the start of the run (after the arm settled).
     q_start: Vec<f64>,
+    /// The temporal filter between estimator and law (`[estimator.filter]`).
+    filter: Option<ObservationFilter>,
+}
+
+/// The filter of `[estimator.filter]`, when enabled.
+fn filter_of(e: &EstimatorConfig) -> Option<ObservationFilter> {
+    e.filter.enabled.then(|| ObservationFilter::new(&e.filter))
 }
 
 /// Moves every object of the scene by `offset` (the floor is unbounded in
@@ -331,6 +339,7 @@ impl RobotExperiment {
             min_height: f64::INFINITY,
             limit_reached: None,
             limit_stop: None,
+            filter: filter_of(s.estimator),
         })
     }
 
@@ -397,6 +406,7 @@ impl RobotExperiment {
         self.min_height = f64::INFINITY;
         self.limit_reached = None;
         self.limit_stop = None;
+        self.filter = filter_of(s.estimator);
         Ok(())
     }
 
@@ -428,6 +438,19 @@ impl RobotExperiment {
     /// The estimator (its last derivatives, weights, normal flow).
     pub fn estimator(&self) -> &Estimator {
         &self.estimator
+    }
+
+    /// The observation filter (`[estimator.filter]`), when enabled: its
+    /// last step (raw and filtered estimate, innovation) and counts.
+    pub fn filter(&self) -> Option<&ObservationFilter> {
+        self.filter.as_ref()
+    }
+
+    /// Propagates the filter over `dt` seconds of rotation at `w`.
+    fn predict(&mut self, w: PanTilt, dt: f64) {
+        if let Some(f) = &mut self.filter {
+            f.predict(w, dt);
+        }
     }
 
     fn twist(&self, w: PanTilt) -> CameraTwist {
@@ -494,6 +517,9 @@ impl RobotExperiment {
         self.min_height = f64::INFINITY;
         self.max_linear_error = 0.0;
         self.max_angular_error = 0.0;
+        if let Some(f) = &mut self.filter {
+            f.reset();
+        }
         self.arm.set_joint_positions(&self.q_start)
     }
 
@@ -607,6 +633,7 @@ impl World for RobotExperiment {
         if mode == ControlMode::Discrete && self.run.settle_time > 0.0 && self.rotation.norm() > 0.0
         {
             self.step(PanTilt::ZERO, self.run.settle_time)?;
+            self.predict(PanTilt::ZERO, self.run.settle_time);
         }
         let t0 = self.arm.time();
         let pose0 = self.render(0).map_err(failed)?;
@@ -621,10 +648,23 @@ impl World for RobotExperiment {
             .estimate(&f0.gray, &f1.gray, self.run.frame_interval, present);
         let foe = est.as_ref().ok().and_then(|e| e.foe.map(|f| f.foe));
         self.detect();
+        // The filter's state is at the middle of the previous pair plus
+        // what `apply` propagated: bring it to the middle of this one,
+        // fold the measurement in, then on to the end of the pair.
+        let half = 0.5 * self.run.frame_interval;
+        let observation = match &mut self.filter {
+            Some(f) => {
+                f.predict(present, half);
+                let o = f.observe(est, present);
+                f.predict(present, half);
+                o
+            }
+            None => est.map(|e| e.observation),
+        };
         Ok(Observed {
             sim_time: t0,
             truth: self.truth_at(&pose0, self.pair_poses[0].1.as_ref()),
-            observation: est.map(|e| e.observation),
+            observation,
             foe,
         })
     }
@@ -641,6 +681,7 @@ impl World for RobotExperiment {
         self.rotation = w;
         if self.run.control_period > 0.0 {
             self.step(w, self.run.control_period)?;
+            self.predict(w, self.run.control_period);
         }
         Ok(())
     }
@@ -687,6 +728,9 @@ impl World for RobotExperiment {
         );
         if let Some(stop) = &r.joint_limit {
             extra.insert("joint_limit".into(), serde_json::json!(stop));
+        }
+        if let Some(f) = &self.filter {
+            extra.insert("filter".into(), serde_json::json!(f.counts()));
         }
         if let Some(d) = &r.detection {
             extra.insert(
