@@ -292,10 +292,65 @@ misalignment_deg = [20.0, 35.0]
     Ok(())
 }
 
+/// The temporal filter of issue 13 (src/filter): one prediction over a
+/// command period and one measurement update, the affine filter (7
+/// states: a1…a6 without the rotation and the rotation gain) and the FOE
+/// filter; the measurement alternates between two values so that the
+/// state keeps moving.
+fn filter_cases(out: &mut Vec<Case>) -> Result<(), String> {
+    use crate::camera::FocalPoint;
+    use crate::filter::{AffineFilter, FilterConfig, FoeFilter};
+    use crate::observation::FoeObservation;
+    let cfg = FilterConfig {
+        enabled: true,
+        ..FilterConfig::default()
+    };
+    let mut f = AffineFilter::new(&cfg);
+    let cov = nalgebra::Matrix6::<f64>::identity() * 1e-9;
+    let w = PanTilt::new(0.02, -0.01);
+    let a = [
+        AffineParams([0.0101, 0.034, 0.001, -0.0198, 0.0007, 0.043]),
+        AffineParams([0.0099, 0.035, 0.0012, -0.0202, 0.0008, 0.042]),
+    ];
+    let mut k = 0usize;
+    out.push(Case {
+        group: "filter",
+        name: "affine Kalman filter: predict + update".into(),
+        size: None,
+        target_ms: None,
+        run: Box::new(move || {
+            f.predict(w, 0.3);
+            k += 1;
+            std::hint::black_box(f.update(&a[k % 2], w, &cov));
+            Ok(())
+        }),
+    });
+    let mut g = FoeFilter::new(&cfg);
+    let m = [0.05, 0.051].map(|x| FoeObservation {
+        foe: FocalPoint::new(x, -0.02),
+        outside: false,
+    });
+    let mut j = 0usize;
+    out.push(Case {
+        group: "filter",
+        name: "FOE Kalman filter: predict + update".into(),
+        size: None,
+        target_ms: None,
+        run: Box::new(move || {
+            g.predict(w, 0.3);
+            j += 1;
+            std::hint::black_box(g.update(&m[j % 2]));
+            Ok(())
+        }),
+    });
+    Ok(())
+}
+
 /// Every benchmark case, in table order; the first setup step that fails.
 pub fn cases() -> Result<Vec<Case>, String> {
     let mut out = Vec::new();
     motion_cases(&mut out)?;
+    filter_cases(&mut out)?;
     render_cases(&mut out)?;
     detection_cases(&mut out)?;
     robot_cases(&mut out)?;

@@ -178,7 +178,7 @@ impl AffineFilter {
             return self.step(Update::Reset, y, f64::INFINITY, during);
         };
         let d2 = y.dot(&ch.solve(&y));
-        if !(d2 <= self.cfg.gate) {
+        if d2.is_nan() || d2 > self.cfg.gate {
             self.gated_run += 1;
             if self.gated_run >= self.cfg.reset_after || !d2.is_finite() {
                 self.start(&z, &rm);
@@ -235,6 +235,7 @@ impl AffineFilter {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // parameter index loops, a1…a6 named in messages
 mod tests {
     use super::*;
     use crate::motion::planar_parameters;

@@ -893,6 +893,38 @@ mod tests {
     }
 
     #[test]
+    fn the_residual_scale_and_covariance_follow_the_noise() {
+        let cam = Intrinsics::new(41, 31, 60.0, 55.0, 20.0, 16.0).unwrap();
+        let a = [0.01, 0.003, -0.002, -0.008, 0.001, 0.004];
+        let mut d = exact(&cam, a);
+        let mut xs = Vec::new();
+        let fit = affine_ls(&d, &cam, 1.0, LIM, &mut xs).unwrap();
+        assert!(residual_scale(&d, &cam, 1.0, &xs, &fit).unwrap() < 1e-3);
+        // Temporal noise of standard deviation 0.5 gray level (a fixed
+        // pseudo-random sequence of ±0.5): σ̂ ≈ 0.5.
+        let mut k = 12345u64;
+        for v in d.it.iter_mut() {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1);
+            *v += if (k >> 33) & 1 == 0 { 0.5 } else { -0.5 };
+        }
+        let mut fit = affine_ls(&d, &cam, 1.0, LIM, &mut xs).unwrap();
+        assert_eq!(fit.covariance(), None);
+        let s = residual_scale(&d, &cam, 1.0, &xs, &fit).unwrap();
+        assert!((s - 0.5).abs() < 0.02, "σ̂ = {s}");
+        fit.scale = Some(s);
+        let c = fit.covariance().unwrap();
+        // N⁻¹ N = I, and every variance positive.
+        let (n, _) =
+            accumulate(&d, &cam, 1.0, Roi::full(&d), &xs, &UnitWeights).normal_equations(&cam);
+        let id = fit.normal_inverse * n;
+        assert!((id - Matrix6::identity()).abs().max() < 1e-6);
+        assert!((0..6).all(|i| c[(i, i)] > 0.0));
+        // The error of a1 is within a few standard deviations.
+        let e = (fit.params.a1() - a[0]).abs();
+        assert!(e < 5.0 * c[(0, 0)].sqrt(), "{e} vs σ {}", c[(0, 0)].sqrt());
+    }
+
+    #[test]
     fn fewer_than_six_pixels_is_no_texture() {
         let cam = Intrinsics::new(41, 31, 60.0, 55.0, 20.0, 16.0).unwrap();
         let mut d = exact(&cam, [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]);

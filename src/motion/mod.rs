@@ -105,6 +105,8 @@ pub struct PairContext<'a> {
 }
 
 /// A method's result, per frame (the estimator divides by the interval).
+// The affine fit carries its 6 × 6 `N⁻¹`: boxing it would allocate per pair.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Fitted {
     /// A focus of expansion and the samples whose signs were counted.

@@ -288,6 +288,7 @@ fn bench_table_has_every_group() {
     let s = String::from_utf8_lossy(&out.stdout);
     for g in [
         "| motion |",
+        "| filter |",
         "| render |",
         "| detect |",
         "| robot |",

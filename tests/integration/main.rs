@@ -7,6 +7,7 @@ mod cli_errors;
 mod common;
 mod detection;
 mod figures;
+mod filter;
 mod fuzz_replay;
 mod golden;
 mod kinematic_paper;

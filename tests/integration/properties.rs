@@ -386,6 +386,7 @@ fn estimator_config() -> impl Strategy<Value = EstimatorConfig> {
                     max_condition,
                     foe,
                     robust,
+                    filter: Default::default(),
                 }
             },
         )
