@@ -12,8 +12,8 @@ type State = SVector<f64, 7>;
 /// Its covariance.
 type Cov = SMatrix<f64, 7, 7>;
 
-/// Euler sub-steps of one prediction (the rates are ~0.04 /s: one step
-/// would do; four keep the error below 10⁻⁶ of the state over a second).
+/// Runge–Kutta sub-steps of one prediction (the rates are ~0.04 /s: four
+/// keep the error far below 10⁻⁶ over a command period).
 const SUBSTEPS: usize = 4;
 
 /// `r(Ω)`: what the rotation `(A, B)` adds to `a1 … a6` (Eq. 13:
@@ -130,12 +130,17 @@ impl AffineFilter {
             return;
         }
         if self.cfg.kinematics {
+            // Classical Runge–Kutta for the state, the transition matrix
+            // from the Jacobian at the start of each sub-step.
             let h = dt / SUBSTEPS as f64;
             let mut phi = Cov::identity();
             for _ in 0..SUBSTEPS {
-                let (f, j) = rate(x, w);
+                let (k1, j) = rate(x, w);
+                let (k2, _) = rate(&(*x + k1 * (0.5 * h)), w);
+                let (k3, _) = rate(&(*x + k2 * (0.5 * h)), w);
+                let (k4, _) = rate(&(*x + k3 * h), w);
                 phi = (Cov::identity() + j * h) * phi;
-                *x += f * h;
+                *x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
             }
             *p = phi * *p * phi.transpose();
         }
@@ -302,16 +307,20 @@ mod tests {
             f.predict(PanTilt::ZERO, 0.3);
             assert_ne!(f.update(&a, PanTilt::ZERO, &cov).update, Update::Gated);
         }
-        let before = f.filtered(PanTilt::ZERO).unwrap();
         let mut bad = a;
         bad.0[0] += 0.05;
         f.predict(PanTilt::ZERO, 0.3);
+        let before = f.filtered(PanTilt::ZERO).unwrap();
         let st = f.update(&bad, PanTilt::ZERO, &cov);
         assert_eq!(st.update, Update::Gated);
         assert!(st.distance2 > cfg().gate);
-        // The prediction is kept (no rotation: the estimate itself up to the
-        // approach, ν² · 0.3 s).
-        assert!((st.filtered.a1() - before.a1()).abs() < 1e-5);
+        // The prediction is kept.
+        assert!(
+            st.filtered == before,
+            "{} vs {}",
+            st.filtered.a1(),
+            before.a1()
+        );
         f.predict(PanTilt::ZERO, 0.3);
         assert_eq!(f.update(&bad, PanTilt::ZERO, &cov).update, Update::Gated);
         f.predict(PanTilt::ZERO, 0.3);

@@ -70,12 +70,16 @@ impl FoeFilter {
             return;
         }
         if self.cfg.kinematics {
+            // Runge–Kutta for the state, Euler for the transition matrix.
             let h = dt / SUBSTEPS as f64;
             let mut phi = Matrix2::identity();
             for _ in 0..SUBSTEPS {
-                let (f, j) = rate(x, w);
+                let (k1, j) = rate(x, w);
+                let (k2, _) = rate(&(*x + k1 * (0.5 * h)), w);
+                let (k3, _) = rate(&(*x + k2 * (0.5 * h)), w);
+                let (k4, _) = rate(&(*x + k3 * h), w);
                 phi = (Matrix2::identity() + j * h) * phi;
-                *x += f * h;
+                *x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
             }
             *p = phi * *p * phi.transpose();
         }
@@ -172,7 +176,10 @@ mod tests {
         f.predict(w, 0.3);
         let (x, _) = f.state.unwrap();
         let want = foe(t).foe;
-        assert!((x[0] - want.x).abs() < 1e-6 && (x[1] - want.y).abs() < 1e-6);
+        assert!(
+            (x[0] - want.x).abs() < 1e-6 && (x[1] - want.y).abs() < 1e-6,
+            "predicted {x:?} vs exact {want:?}"
+        );
     }
 
     #[test]
