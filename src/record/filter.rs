@@ -36,8 +36,20 @@ const SERIES: &[(&str, &str, [u8; 3], f32)] = &[
         [55, 126, 184],
         2.5,
     ),
-    ("plots/innovation/d2", "d² = yᵀS⁻¹y", [152, 78, 163], 2.0),
-    ("plots/innovation/gate", "χ² gate", [150, 150, 150], 1.0),
+    ("plots/innovation/d", "Mahalanobis d", [152, 78, 163], 2.0),
+    ("plots/innovation/gate", "gate √χ²", [150, 150, 150], 1.0),
+    (
+        "plots/innovation_uv/uz",
+        "U/Z0: raw − predicted",
+        [228, 26, 28],
+        1.5,
+    ),
+    (
+        "plots/innovation_uv/vz",
+        "V/Z0: raw − predicted",
+        [55, 126, 184],
+        1.5,
+    ),
 ];
 
 impl Recorder {
@@ -54,8 +66,9 @@ impl Recorder {
     }
 
     /// Logs one tick of the filter (at the current time): raw and filtered
-    /// `U/Z0, V/Z0` (or FOE), the innovation's `d²` and gate, and an event
-    /// for a gated measurement or a restart.
+    /// `U/Z0, V/Z0` (or FOE), the innovation's Mahalanobis distance
+    /// `d = sqrt(yᵀ S⁻¹ y)` and its gate, the innovation of `U/Z0, V/Z0`,
+    /// and an event for a gated measurement or a restart.
     pub fn log_filter(&self, step: &FilterStep, cfg: &FilterConfig, iteration: u32) {
         match step {
             FilterStep::Affine { raw, during, step } => {
@@ -66,20 +79,25 @@ impl Recorder {
                 self.scalar("plots/filter/raw_vz", vz(raw[3]));
                 self.scalar("plots/filter/filtered_uz", uz(step.filtered.a1()));
                 self.scalar("plots/filter/filtered_vz", vz(step.filtered.a4()));
-                self.scalar("plots/innovation/gate", cfg.gate);
+                self.scalar("plots/innovation/gate", cfg.gate.sqrt());
+                if matches!(step.update, Update::Accepted | Update::Gated) {
+                    // The state holds −U/Z0, −V/Z0.
+                    self.scalar("plots/innovation_uv/uz", -step.innovation[0]);
+                    self.scalar("plots/innovation_uv/vz", -step.innovation[3]);
+                }
             }
             FilterStep::Foe { raw, step } => {
                 self.scalar("plots/filter/raw_x", raw[0]);
                 self.scalar("plots/filter/raw_y", raw[1]);
                 self.scalar("plots/filter/filtered_x", step.filtered.foe.x);
                 self.scalar("plots/filter/filtered_y", step.filtered.foe.y);
-                self.scalar("plots/innovation/gate", cfg.foe_gate);
+                self.scalar("plots/innovation/gate", cfg.foe_gate.sqrt());
             }
             FilterStep::PredictOnly => {}
         }
         let u = step.update();
         if matches!(u, Update::Accepted | Update::Gated) {
-            self.scalar("plots/innovation/d2", step.distance2());
+            self.scalar("plots/innovation/d", step.distance2().sqrt());
         }
         if matches!(u, Update::Gated | Update::Reset) {
             self.event(&format!(

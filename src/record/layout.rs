@@ -202,17 +202,22 @@ fn report_views() -> [ViewSpec; 4] {
     ]
 }
 
-/// The filter's two views (issue 13): what the law gets against the raw
-/// estimate, and the innovation against its χ² gate.
-fn filter_views() -> [ViewSpec; 2] {
+/// The filter's three views (issue 13): what the law gets against the raw
+/// estimate, the innovation's Mahalanobis distance against its gate, and
+/// the innovation of `U/Z0, V/Z0` (the raw estimate's noise, at its scale).
+fn filter_views() -> [ViewSpec; 3] {
     [
         ViewSpec::series(
             "Filter: raw (thin) vs filtered (thick) estimate",
             &["/plots/filter/**"],
         ),
         ViewSpec::series(
-            "Filter innovation: Mahalanobis d² vs χ² gate (above: gated)",
+            "Innovation: Mahalanobis d vs gate (above: gated)",
             &["/plots/innovation/**"],
+        ),
+        ViewSpec::series(
+            "Innovation of U/Z0, V/Z0 (raw − predicted, 1/s)",
+            &["/plots/innovation_uv/**"],
         ),
     ]
 }
@@ -316,7 +321,7 @@ pub fn blueprint(spec: &LayoutSpec, data: &LayoutData) -> (Blueprint, Properties
         let mut tabs: Vec<ContainerLike> = Vec::new();
         if spec.filter {
             let f = Grid::new(filter_views().iter().map(|v| v.view_with(data, &mut props)))
-                .with_grid_columns(2)
+                .with_grid_columns(3)
                 .with_name("Filter (issue 13): raw vs filtered, innovation");
             tabs.push(f.into());
         }
@@ -464,5 +469,16 @@ mod tests {
         });
         assert!(robot[0].starts_with("World") && robot[2].starts_with("Moving regions"));
         assert!(robot.contains(&"Detection metrics"));
+        assert!(!robot.iter().any(|n| n.starts_with("Filter")));
+        let filtered = names(LayoutSpec {
+            robot: true,
+            affine: true,
+            filter: true,
+            ..LayoutSpec::default()
+        });
+        assert!(filtered.iter().any(|n| n.starts_with("Filter: raw")));
+        assert!(filtered
+            .iter()
+            .any(|n| n.starts_with("Innovation: Mahalanobis")));
     }
 }

@@ -14,7 +14,8 @@
 //! | `plots/affine/{a1…a6}`, `plots/tau/tau_c` | affine parameters and the observed τc |
 //! | `plots/tau/tau_c_true` | true τc = Z0/W, Z0 the depth along the optical axis (robot world: a parry3d ray cast on the scene) |
 //! | `plots/filter/{raw,filtered}_{uz,vz}` | with `[estimator.filter]`: `U/Z0 = −a1 − B_obs`, `V/Z0 = −a4 + A_obs` raw and filtered (FOE law: `{raw,filtered}_{x,y}`) |
-//! | `plots/innovation/{d2,gate}` | the filter's squared Mahalanobis innovation and its χ² gate |
+//! | `plots/innovation/{d,gate}` | the filter's Mahalanobis innovation distance `sqrt(yᵀS⁻¹y)` and its gate `sqrt(χ²)` |
+//! | `plots/innovation_uv/{uz,vz}` | the innovation of `U/Z0`, `V/Z0` (raw − predicted) |
 //! | `events` | degeneracies, gated measurements and filter restarts, and the final status, as text log |
 //!
 //! A blueprint lays out the report's four plots (translation, rotation, task
