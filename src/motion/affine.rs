@@ -70,11 +70,12 @@ pub struct AffineFit {
     /// `[q1, q2]` of the quadratic planar model (focal units⁻¹ per frame;
     /// see `crate::motion::quadratic`); `None` for the affine model.
     pub quadratic: Option<[f64; 2]>,
-    /// The `a1 … a6` block of the inverse (weighted) normal matrix `N⁻¹`
-    /// of the last solve, focal units² per frame² per (gray level per
-    /// frame)²: the parameter covariance for unit residual variance (for the
-    /// quadratic model, the marginal of the 8 × 8 inverse).
-    pub normal_inverse: Matrix6<f64>,
+    /// The (weighted) normal matrix `N` of the last solve in focal units,
+    /// `a1 … a6` then `q1, q2` (the quadratic model; identity rows and
+    /// columns for the affine one). Kept as is, inverted only when the
+    /// covariance is asked for ([`AffineFit::covariance`]): the robust
+    /// estimator solves ~30 times per pair.
+    pub normal: nalgebra::SMatrix<f64, 8, 8>,
     /// The residual scale `σ̂` of the fit, gray levels per frame: the robust
     /// scale (1.4826 · MAD) of the Tukey IRLS, or the RMS residual of plain
     /// least squares; `None` when the method did not compute it.
@@ -82,11 +83,28 @@ pub struct AffineFit {
 }
 
 impl AffineFit {
+    /// `N⁻¹` restricted to `a1 … a6` (for the quadratic model, the marginal
+    /// of the 8 × 8 inverse), focal units² per frame² per (gray level per
+    /// frame)²: the parameter covariance for unit residual variance.
+    pub fn normal_inverse(&self) -> Matrix6<f64> {
+        normal_inverse(&self.normal)
+            .fixed_view::<6, 6>(0, 0)
+            .into_owned()
+    }
+
     /// The covariance `σ̂² N⁻¹` of `a1 … a6` (focal units² per frame²),
     /// when the residual scale is known.
     pub fn covariance(&self) -> Option<Matrix6<f64>> {
-        self.scale.map(|s| self.normal_inverse * (s * s))
+        self.scale.map(|s| self.normal_inverse() * (s * s))
     }
+}
+
+/// The 6 × 6 normal matrix of the affine model in the 8 × 8 layout of
+/// [`AffineFit::normal`] (identity for `q1, q2`).
+pub fn padded_normal(n: &Matrix6<f64>) -> nalgebra::SMatrix<f64, 8, 8> {
+    let mut m = nalgebra::SMatrix::<f64, 8, 8>::identity();
+    m.fixed_view_mut::<6, 6>(0, 0).copy_from(n);
+    m
 }
 
 /// Limits that turn a fit into a [`Degeneracy`].
@@ -643,7 +661,7 @@ impl Moments {
             pixels_used,
             condition,
             quadratic: None,
-            normal_inverse: normal_inverse(&n).fixed_view::<6, 6>(0, 0).into_owned(),
+            normal: padded_normal(&n),
             scale: None,
         })
     }
@@ -916,7 +934,7 @@ mod tests {
         // N⁻¹ N = I, and every variance positive.
         let (n, _) =
             accumulate(&d, &cam, 1.0, Roi::full(&d), &xs, &UnitWeights).normal_equations(&cam);
-        let id = fit.normal_inverse * n;
+        let id = fit.normal_inverse() * n;
         assert!((id - Matrix6::identity()).abs().max() < 1e-6);
         assert!((0..6).all(|i| c[(i, i)] > 0.0));
         // The error of a1 is within a few standard deviations.

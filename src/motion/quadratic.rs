@@ -218,9 +218,7 @@ impl Moments {
             pixels_used,
             condition,
             quadratic: Some([p[6], p[7]]),
-            normal_inverse: crate::motion::affine::normal_inverse(&n)
-                .fixed_view::<6, 6>(0, 0)
-                .into_owned(),
+            normal: n,
             scale: None,
         })
     }
