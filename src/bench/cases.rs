@@ -127,6 +127,43 @@ fn detection_cases(out: &mut Vec<Case>) -> Result<(), String> {
         target_ms: Some(0.5),
         run: Box::new(move || ok(det.detect_with_derivatives(est.derivatives(), dt, centre))),
     });
+    // The tracker's update on that pair's regions (one live track, fed the
+    // same regions pair after pair, plus a spurious small region).
+    let mut det = setup("detector", Detector::new(k, DetectionConfig::default()))?;
+    setup(
+        "detection of the pair",
+        det.detect(&pair.f0, &pair.f1, dt, centre),
+    )?;
+    let mut regions = det.regions().to_vec();
+    if let Some(r) = regions.first() {
+        let mut spur = r.clone();
+        spur.bbox = [10.0, 10.0, 18.0, 18.0];
+        regions.push(spur);
+    }
+    let ious = vec![Some(0.8); regions.len()];
+    let cfg = DetectionConfig::default();
+    let th = crate::detect::track::Thresholds {
+        ratio: cfg.verdict.divergence_ratio,
+        min_difference: cfg.verdict.min_divergence_difference,
+    };
+    let mut tracker = crate::detect::Tracker::new(k, cfg.tracking, th);
+    let (_, gw, gh) = det.region_samples();
+    let grid = crate::detect::track::grid_box(&k, gw, gh);
+    let mut it = 0u32;
+    out.push(Case {
+        group: "detect",
+        name: format!("tracker update ({} regions, steady state)", regions.len()),
+        size: Some((k.width, k.height)),
+        target_ms: None,
+        run: Box::new(move || {
+            if it % 1024 == 0 {
+                tracker.reset();
+            }
+            tracker.update(it, it as f64 * 0.25, &regions, &ious, &grid);
+            it = it.wrapping_add(1);
+            Ok(())
+        }),
+    });
     Ok(())
 }
 

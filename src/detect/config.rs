@@ -12,7 +12,9 @@
 //! - `[detection.mrf]`: the Potts smoothing of the labels;
 //! - `[detection.regions]`: which connected moving regions are kept;
 //! - `[detection.refine]`: the competing-model refinement of each region;
-//! - `[detection.verdict]`: when a region is `approaching` or `receding`.
+//! - `[detection.verdict]`: when a region is `approaching` or `receding`;
+//! - `[detection.tracking]`: regions associated across pairs into tracks
+//!   with an integrated verdict ([`crate::detect::track`]).
 //!
 //! The knobs were flat `[detection]` fields before; an old flat name is an
 //! error that names its new place ([`moved_to`]).
@@ -44,6 +46,8 @@ pub struct DetectionConfig {
     pub refine: RefineConfig,
     /// When a region is approaching or receding.
     pub verdict: VerdictConfig,
+    /// Tracks across pairs.
+    pub tracking: crate::detect::track::TrackingConfig,
 }
 
 /// `[detection.decision]`: the sign test, the normal-flow residual and the
@@ -263,6 +267,7 @@ impl Default for DetectionConfig {
             regions: RegionsConfig::default(),
             refine: RefineConfig::default(),
             verdict: VerdictConfig::default(),
+            tracking: Default::default(),
         }
     }
 }
@@ -316,6 +321,7 @@ const FIELDS: &[&str] = &[
     "regions",
     "refine",
     "verdict",
+    "tracking",
 ];
 
 /// A key of `[detection]`; an old flat name or an unknown key is an error
@@ -331,6 +337,7 @@ enum Key {
     Regions,
     Refine,
     Verdict,
+    Tracking,
 }
 
 impl<'de> serde::Deserialize<'de> for Key {
@@ -352,6 +359,7 @@ impl<'de> serde::Deserialize<'de> for Key {
                     "regions" => Key::Regions,
                     "refine" => Key::Refine,
                     "verdict" => Key::Verdict,
+                    "tracking" => Key::Tracking,
                     _ => {
                         return Err(match moved_to(v) {
                             Some(new) => E::custom(format!(
@@ -393,6 +401,7 @@ impl<'de> serde::Deserialize<'de> for DetectionConfig {
                         Key::Regions => c.regions = map.next_value()?,
                         Key::Refine => c.refine = map.next_value()?,
                         Key::Verdict => c.verdict = map.next_value()?,
+                        Key::Tracking => c.tracking = map.next_value()?,
                     }
                 }
                 Ok(c)
@@ -516,7 +525,12 @@ impl DetectionConfig {
             .map_err(|e| e.in_section("magnitude"))?;
         self.mrf.validate().map_err(|e| e.in_section("mrf"))?;
         self.refine.validate().map_err(|e| e.in_section("refine"))?;
-        self.verdict.validate().map_err(|e| e.in_section("verdict"))
+        self.verdict
+            .validate()
+            .map_err(|e| e.in_section("verdict"))?;
+        self.tracking
+            .validate()
+            .map_err(|e| e.in_section("tracking"))
     }
 }
 

@@ -41,6 +41,7 @@ pub(crate) mod mrf;
 pub(crate) mod refine;
 pub(crate) mod regions;
 pub(crate) mod sweep;
+pub(crate) mod track;
 
 #[cfg(test)]
 mod tests;
@@ -49,6 +50,7 @@ pub use config::DetectionConfig;
 pub use metrics::{metrics, region_labels, DetectionMetrics, DetectionReport};
 pub use motion_type::{MotionType, Region};
 pub use sweep::{misalignment_sweep, sweep_table, SweepRow};
+pub use track::{Evidence, Posterior, Track, TrackReport, Tracker, TrackingConfig};
 
 use crate::camera::{FocalPoint, Intrinsics, PixelPoint};
 use crate::error::FieldError;
@@ -126,6 +128,8 @@ pub struct Detector {
     moments: Vec<Moments>,
     regions: Vec<Region>,
     labels: Vec<u8>,
+    /// `Σ It²` per region (its divergence's standard deviation).
+    sum_it2: Vec<f64>,
 }
 
 fn bad(reason: impl Into<String>) -> Degeneracy {
@@ -159,6 +163,7 @@ impl Detector {
             moments: Vec::new(),
             regions: Vec::new(),
             labels: vec![0; cam.width * cam.height],
+            sum_it2: Vec::new(),
         })
     }
 
@@ -176,6 +181,14 @@ impl Detector {
     /// The moving regions of the last pair.
     pub fn regions(&self) -> &[Region] {
         &self.regions
+    }
+
+    /// Per derivative sample of the last pair, 0 = in no region, `r + 1` =
+    /// in region `r`, with the grid's width and height (stale after a
+    /// failed pair, when there are no regions).
+    pub fn region_samples(&self) -> (&[u32], usize, usize) {
+        let (w, h) = self.icm.size();
+        (&self.comps.index, w, h)
     }
 
     /// Detects moving objects in the pair `(f0, f1)` taken `frame_interval`
@@ -394,6 +407,19 @@ impl Detector {
                 bbox,
                 t,
             ));
+        }
+        // Each region's divergence uncertainty, for the tracker (§6.3 tracks).
+        track::evidence::region_sum_it2(&self.comps, cfg.gradient_threshold, d, &mut self.sum_it2);
+        for ((r, m), &tt) in self
+            .regions
+            .iter_mut()
+            .zip(&self.moments)
+            .zip(&self.sum_it2)
+        {
+            if let Some(a) = r.affine {
+                let per_frame = a.map(|v| v * frame_interval);
+                r.divergence_std = track::divergence_std(m, tt, &per_frame, &k, n, frame_interval);
+            }
         }
         // Pixel labels: pixel u (centre u + 0.5) takes the nearest sample,
         // i = ⌊u + 1 − n/2⌋ clamped to the grid.

@@ -65,6 +65,10 @@ pub struct Region {
     pub motion: MotionType,
     /// Divergence `(a2 + a6)/2` of the region's affine fit, 1/s.
     pub divergence: Option<f64>,
+    /// Least-squares standard deviation of `divergence`, 1/s (residual
+    /// variance × the normal matrix's inverse, see
+    /// [`crate::detect::track::divergence_std`]).
+    pub divergence_std: Option<f64>,
     /// Divergence of the background (every sample outside the regions), 1/s.
     pub background_divergence: Option<f64>,
     /// Mean residual flow over the region (its affine flow at the centroid
@@ -174,6 +178,7 @@ pub fn characterise(
         centroid: [centroid.u, centroid.v],
         motion: MotionType::Unknown,
         divergence: None,
+        divergence_std: None,
         background_divergence: bg.map(|b| b / dt),
         residual_flow_px: [0.0; 2],
         affine: None,

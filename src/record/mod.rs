@@ -34,6 +34,7 @@ mod determinism;
 pub mod inspect;
 mod layout;
 mod sink;
+mod tracks;
 mod world3d;
 
 use crate::servo::TickRecord;

@@ -95,6 +95,9 @@ impl Sink<RobotExperiment> for RecordingSink {
                         .map(|(&p, &l)| if l == 1 { 128 } else { p }),
                 );
             rec.log_segmentation(camera, &self.segmentation, det.regions(), metrics);
+            if let Some(tr) = w.tracker() {
+                rec.log_tracks(tr, r.iteration);
+            }
         }
         w.estimator()
             .normal_flow_arrows(w.loop_config().flow_arrow_step, &mut self.arrows);

@@ -22,7 +22,9 @@
 //! placed where the camera's optical axis meets the floor at the start.
 
 use crate::camera::{FocalPoint, Intrinsics, Pose};
-use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector, Region};
+use crate::detect::{
+    metrics, region_labels, DetectionConfig, DetectionMetrics, Detector, Region, Tracker,
+};
 use crate::error::{finite, positive, FieldError};
 use crate::motion::{Estimator, EstimatorConfig};
 use crate::observation::{ObservationKind, PanTilt};
@@ -242,6 +244,12 @@ pub struct RobotExperiment {
     frames: [Frame; 2],
     pair_poses: [(Pose, Option<Pose>); 2],
     detector: Option<Detector>,
+    /// Regions tracked across pairs (`[detection.tracking]`).
+    tracker: Option<Tracker>,
+    /// Pairs detected in this run (the tracker's iteration).
+    pairs_detected: u32,
+    region_ious: Vec<Option<f64>>,
+    iou_counts: Vec<[usize; 2]>,
     gt_mask: Vec<u8>,
     last_detection: Option<(DetectionMetrics, Option<&'static str>)>,
     velocity: DVec3,
@@ -273,6 +281,16 @@ fn shift_scene(scene: &mut Scene, offset: DVec3) {
     }
 }
 
+/// The tracker of a setup whose detection and tracking are enabled.
+fn make_tracker(s: &RobotSetup) -> Option<Tracker> {
+    let d = s.detection.filter(|d| d.enabled && d.tracking.enabled)?;
+    let t = crate::detect::track::Thresholds {
+        ratio: d.verdict.divergence_ratio,
+        min_difference: d.verdict.min_divergence_difference,
+    };
+    Some(Tracker::new(s.camera, d.tracking.clone(), t))
+}
+
 impl RobotExperiment {
     /// Loads the arm, builds the scene in physics and renderer, and the estimator.
     pub fn new(s: &RobotSetup) -> Result<Self, SetupError> {
@@ -302,6 +320,7 @@ impl RobotExperiment {
             Some(d) => Some(Detector::new(s.camera, d.clone()).map_err(field("detection"))?),
             None => None,
         };
+        let tracker = make_tracker(s);
         let velocity = s.run.translation_direction(&start) * s.run.speed;
         let q_start = arm.joint_positions();
         let scene_query = SceneQuery::new(&scene);
@@ -320,6 +339,10 @@ impl RobotExperiment {
             frames: [Frame::new(&s.camera), Frame::new(&s.camera)],
             pair_poses: [(start, None); 2],
             detector,
+            tracker,
+            pairs_detected: 0,
+            region_ious: Vec::new(),
+            iou_counts: Vec::new(),
             gt_mask: Vec::new(),
             last_detection: None,
             velocity,
@@ -381,6 +404,8 @@ impl RobotExperiment {
             Some(d) => Some(Detector::new(s.camera, d.clone()).map_err(field("detection"))?),
             None => None,
         };
+        self.tracker = make_tracker(s);
+        self.pairs_detected = 0;
         self.arm.clone_from(&self.pristine);
         self.renderer.set_noise_sigma(s.scene.noise_sigma);
         self.scene.noise_sigma = s.scene.noise_sigma;
@@ -472,6 +497,11 @@ impl RobotExperiment {
         self.detector.as_ref()
     }
 
+    /// The region tracker, when detection and `[detection.tracking]` are on.
+    pub fn tracker(&self) -> Option<&Tracker> {
+        self.tracker.as_ref()
+    }
+
     /// Metrics of the last detection against the renderer's mask.
     pub fn detection_metrics(&self) -> Option<&DetectionMetrics> {
         self.last_detection.as_ref().map(|(m, _)| m)
@@ -521,8 +551,9 @@ impl RobotExperiment {
 
     /// Runs the detector on the pair just estimated (same derivatives), with
     /// the FOE at the image centre (the aligned configuration), and scores it
-    /// against the renderer's mask of the moving box in the second frame.
-    fn detect(&mut self) {
+    /// against the renderer's mask of the moving box in the second frame;
+    /// then feeds the regions, taken at `time`, to the tracker.
+    fn detect(&mut self, time: f64) {
         let Some(det) = &mut self.detector else {
             return;
         };
@@ -534,6 +565,28 @@ impl RobotExperiment {
         self.frames[1].mask_into(MOVING_BOX_ID, &mut self.gt_mask);
         let m = metrics(det.labels(), &self.gt_mask);
         self.last_detection = Some((m, out.err().map(|d| d.code())));
+        if let Some(tr) = &mut self.tracker {
+            let (index, w, h) = det.region_samples();
+            crate::detect::track::region_ious(
+                &self.camera,
+                index,
+                w,
+                h,
+                det.regions().len(),
+                &self.gt_mask,
+                &mut self.iou_counts,
+                &mut self.region_ious,
+            );
+            let grid = crate::detect::track::grid_box(&self.camera, w, h);
+            tr.update(
+                self.pairs_detected,
+                time,
+                det.regions(),
+                &self.region_ious,
+                &grid,
+            );
+        }
+        self.pairs_detected += 1;
     }
 
     /// The detection of the last iteration (region labels are built here,
@@ -620,7 +673,7 @@ impl World for RobotExperiment {
             .estimator
             .estimate(&f0.gray, &f1.gray, self.run.frame_interval, present);
         let foe = est.as_ref().ok().and_then(|e| e.foe.map(|f| f.foe));
-        self.detect();
+        self.detect(t0);
         Ok(Observed {
             sim_time: t0,
             truth: self.truth_at(&pose0, self.pair_poses[0].1.as_ref()),
@@ -701,6 +754,11 @@ impl World for RobotExperiment {
                     "status": d.degeneracy.unwrap_or("ok"),
                 }),
             );
+            if let (Some(tr), Some(serde_json::Value::Object(o))) =
+                (&self.tracker, extra.get_mut("detection"))
+            {
+                o.insert("tracks".into(), serde_json::json!(tr.reports()));
+            }
         }
         extra
     }

@@ -110,7 +110,7 @@ fn position(p: &std::path::Path, needle: &str) -> String {
 fn nested_detection_errors_are_located_and_old_names_redirected() {
     use crate::common::dynservo;
     let d = tmpdir("detection-errors");
-    let cases: [(&str, &str, &str, &[&str]); 6] = [
+    let cases: [(&str, &str, &str, &[&str]); 7] = [
         (
             "beta.toml",
             "[detection]\nenabled = true\n\n[detection.mrf]\nbeta = -1.0\n",
@@ -147,6 +147,12 @@ fn nested_detection_errors_are_located_and_old_names_redirected() {
             "depth_plane",
             &["`detection.depth_plane` moved to `detection.magnitude.plane.enabled`"],
         ),
+        (
+            "tracking.toml",
+            "[detection]\nenabled = true\n[detection.tracking]\nmax_missed = 2\nmin_iou = 1.5\n",
+            "1.5",
+            &["detection.tracking.min_iou", "(0, 1]"],
+        ),
     ];
     for (name, section, at, expect) in cases {
         let p = with_detection(&d, name, section);
@@ -165,7 +171,7 @@ fn nested_detection_errors_are_located_and_old_names_redirected() {
     let p = with_detection(
         &d,
         "good.toml",
-        "[detection]\nenabled = true\ncell = 4\n[detection.decision]\nsupport_radius = 2\n[detection.magnitude]\nmargin = 0.3\n[detection.magnitude.plane]\nenabled = true\n[detection.mrf]\nbeta = 0.5\n[detection.regions]\nmin_pixels = 40\n[detection.refine]\npasses = 1\n[detection.verdict]\nmin_divergence_difference = 0.05\n",
+        "[detection]\nenabled = true\ncell = 4\n[detection.decision]\nsupport_radius = 2\n[detection.magnitude]\nmargin = 0.3\n[detection.magnitude.plane]\nenabled = true\n[detection.mrf]\nbeta = 0.5\n[detection.regions]\nmin_pixels = 40\n[detection.refine]\npasses = 1\n[detection.verdict]\nmin_divergence_difference = 0.05\n[detection.tracking]\nmax_missed = 2\n",
     );
     let out = dynservo(&["validate", p.to_str().unwrap()], &d);
     assert!(
@@ -183,6 +189,7 @@ fn nested_detection_errors_are_located_and_old_names_redirected() {
         "[detection.regions]",
         "[detection.refine]",
         "[detection.verdict]",
+        "[detection.tracking]",
     ] {
         assert!(shown.contains(t), "{t} not in\n{shown}");
     }

@@ -14,4 +14,5 @@ mod properties;
 mod recording;
 mod robot;
 mod sweep;
+mod tracks;
 mod validation;
