@@ -156,7 +156,7 @@ fn detection_cases(out: &mut Vec<Case>) -> Result<(), String> {
         size: Some((k.width, k.height)),
         target_ms: None,
         run: Box::new(move || {
-            if it % 1024 == 0 {
+            if it.is_multiple_of(1024) {
                 tracker.reset();
             }
             tracker.update(it, it as f64 * 0.25, &regions, &ious, &grid);

@@ -5,7 +5,8 @@
 //!
 //! | entity | what |
 //! |--------|------|
-//! | `detection/segmentation/tracks` | boxes of the tracks matched this pair, `T<id> <verdict> <confidence>` |
+//! | `detection/segmentation/tracks` | boxes of the tracks matched this pair, coloured by verdict |
+//! | `detection/segmentation/track_labels` | `T<id> <verdict> <confidence>` above each box |
 //! | `plots/detection/track_confidence/T<id>` | a track's confidence per pair |
 
 use super::Recorder;
@@ -14,6 +15,9 @@ use crate::detect::{MotionType, Tracker};
 /// Margin (pixels) by which a track's box surrounds its region's box, so
 /// that both stay visible.
 const MARGIN: f32 = 2.0;
+
+/// Height (pixels) above a track's box at which its label is anchored.
+const LABEL_LIFT: f32 = 6.0;
 
 /// Colour of a verdict.
 fn colour(m: MotionType) -> [u8; 3] {
@@ -43,10 +47,20 @@ impl Recorder {
                 ]
             }),
         )
+        .with_colors(live().map(|t| colour(t.verdict)));
+        self.log("detection/segmentation/tracks", &boxes);
+        // The labels above the boxes (the regions' own labels sit below).
+        let labels = rerun::Points2D::new(live().map(|t| {
+            [
+                0.5 * (t.bbox[0] + t.bbox[2]) as f32,
+                t.bbox[1] as f32 - MARGIN - LABEL_LIFT,
+            ]
+        }))
+        .with_radii([0.5])
         .with_labels(live().map(|t| format!("T{} {} {:.2}", t.id, t.verdict.label(), t.confidence)))
         .with_colors(live().map(|t| colour(t.verdict)))
         .with_show_labels(true);
-        self.log("detection/segmentation/tracks", &boxes);
+        self.log("detection/segmentation/track_labels", &labels);
         for t in live() {
             self.log(
                 format!("plots/detection/track_confidence/T{}", t.id),

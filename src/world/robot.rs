@@ -341,8 +341,8 @@ impl RobotExperiment {
             detector,
             tracker,
             pairs_detected: 0,
-            region_ious: Vec::new(),
-            iou_counts: Vec::new(),
+            region_ious: Vec::with_capacity(16),
+            iou_counts: Vec::with_capacity(16),
             gt_mask: Vec::new(),
             last_detection: None,
             velocity,
@@ -566,12 +566,11 @@ impl RobotExperiment {
         let m = metrics(det.labels(), &self.gt_mask);
         self.last_detection = Some((m, out.err().map(|d| d.code())));
         if let Some(tr) = &mut self.tracker {
-            let (index, w, h) = det.region_samples();
+            let samples = det.region_samples();
+            let (_, w, h) = samples;
             crate::detect::track::region_ious(
                 &self.camera,
-                index,
-                w,
-                h,
+                samples,
                 det.regions().len(),
                 &self.gt_mask,
                 &mut self.iou_counts,

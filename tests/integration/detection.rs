@@ -68,6 +68,8 @@ fn robot_recording_has_the_3d_view_and_images() {
         "world/scene/floor",
         "world/scene/moving_box",
         "detection/segmentation",
+        "detection/segmentation/tracks",
+        "detection/segmentation/track_labels",
         "plots/joints/q0",
         "plots/detection/false_positive_fraction",
     ] {

@@ -10,6 +10,9 @@
 //! rewritten in issue 11 (the arm re-solves its joint velocities at every
 //! physics sub-step, and the AFMA6 law scenarios got a start with room for
 //! random starts; see robot.rs's pins); the kinematic ones did not change.
+//! The four detection scenarios' JSON gained `detection.tracks` and each
+//! region's `divergence_std` in issue 13, part 2 (tracked regions); their
+//! CSV did not change.
 
 use crate::common::tmpdir;
 use dynservo::run::{run_scenario, RunOptions};

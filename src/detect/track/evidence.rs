@@ -158,7 +158,7 @@ pub fn divergence_std(
     cell: usize,
     dt: f64,
 ) -> Option<f64> {
-    if m.count <= 6 || !(dt > 0.0) {
+    if m.count <= 6 || dt.is_nan() || dt <= 0.0 {
         return None;
     }
     let (n, rhs) = m.normal_equations(cam);

@@ -432,20 +432,19 @@ fn refresh(t: &mut Track, iteration: u32, cfg: &TrackingConfig) {
 }
 
 /// Per region of the last pair, the IoU of its pixels with `gt_mask`
-/// (non-zero = moving object): `index` is the detector's region index per
-/// derivative sample ([`crate::detect::Detector::region_samples`], grid
-/// `w × h`), mapped to pixels as the detector's labels are. `None` for
+/// (non-zero = moving object): `samples` is the detector's region index per
+/// derivative sample and the grid's `w × h`
+/// ([`crate::detect::Detector::region_samples`]), mapped to pixels as the detector's labels are. `None` for
 /// every region when the mask has no moving pixel. `counts` is reused.
 pub fn region_ious(
     cam: &Intrinsics,
-    index: &[u32],
-    w: usize,
-    h: usize,
+    samples: (&[u32], usize, usize),
     regions: usize,
     gt_mask: &[u8],
     counts: &mut Vec<[usize; 2]>,
     out: &mut Vec<Option<f64>>,
 ) {
+    let (index, w, h) = samples;
     out.clear();
     counts.clear();
     counts.resize(regions, [0; 2]);

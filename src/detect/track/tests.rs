@@ -242,14 +242,12 @@ fn region_ious_use_the_detectors_pixel_mapping() {
     )
     .unwrap();
     assert!(!det.regions().is_empty());
-    let (index, w, h) = det.region_samples();
+    let samples = det.region_samples();
     let (mut counts, mut out) = (Vec::new(), Vec::new());
     let labels = det.labels().to_vec();
     region_ious(
         &k,
-        index,
-        w,
-        h,
+        samples,
         det.regions().len(),
         &labels,
         &mut counts,
@@ -261,9 +259,7 @@ fn region_ious_use_the_detectors_pixel_mapping() {
     // Against the box: the regions' IoUs sum to at least the labelling's.
     region_ious(
         &k,
-        index,
-        w,
-        h,
+        samples,
         det.regions().len(),
         &p.gt_mask,
         &mut counts,
