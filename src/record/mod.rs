@@ -38,6 +38,7 @@ mod filter;
 pub mod inspect;
 mod layout;
 mod sink;
+mod tracks;
 mod world3d;
 
 use crate::servo::TickRecord;

@@ -15,4 +15,5 @@ mod properties;
 mod recording;
 mod robot;
 mod sweep;
+mod tracks;
 mod validation;
