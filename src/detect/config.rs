@@ -12,7 +12,9 @@
 //! - `[detection.mrf]`: the Potts smoothing of the labels;
 //! - `[detection.regions]`: which connected moving regions are kept;
 //! - `[detection.refine]`: the competing-model refinement of each region;
-//! - `[detection.verdict]`: when a region is `approaching` or `receding`.
+//! - `[detection.verdict]`: when a region is `approaching` or `receding`;
+//! - `[detection.foe]`: where the FOE of the per-pixel test comes from (the
+//!   estimator's, refined, or the image centre; [`crate::detect::background`]).
 //!
 //! The knobs were flat `[detection]` fields before; an old flat name is an
 //! error that names its new place ([`moved_to`]).
@@ -44,6 +46,8 @@ pub struct DetectionConfig {
     pub refine: RefineConfig,
     /// When a region is approaching or receding.
     pub verdict: VerdictConfig,
+    /// Where the FOE of the per-pixel test comes from (`[detection.foe]`).
+    pub foe: crate::detect::DetectionFoe,
 }
 
 /// `[detection.decision]`: the sign test, the normal-flow residual and the
@@ -263,6 +267,7 @@ impl Default for DetectionConfig {
             regions: RegionsConfig::default(),
             refine: RefineConfig::default(),
             verdict: VerdictConfig::default(),
+            foe: crate::detect::DetectionFoe::default(),
         }
     }
 }
@@ -316,6 +321,7 @@ const FIELDS: &[&str] = &[
     "regions",
     "refine",
     "verdict",
+    "foe",
 ];
 
 /// A key of `[detection]`; an old flat name or an unknown key is an error
@@ -331,6 +337,7 @@ enum Key {
     Regions,
     Refine,
     Verdict,
+    Foe,
 }
 
 impl<'de> serde::Deserialize<'de> for Key {
@@ -352,6 +359,7 @@ impl<'de> serde::Deserialize<'de> for Key {
                     "regions" => Key::Regions,
                     "refine" => Key::Refine,
                     "verdict" => Key::Verdict,
+                    "foe" => Key::Foe,
                     _ => {
                         return Err(match moved_to(v) {
                             Some(new) => E::custom(format!(
@@ -393,6 +401,7 @@ impl<'de> serde::Deserialize<'de> for DetectionConfig {
                         Key::Regions => c.regions = map.next_value()?,
                         Key::Refine => c.refine = map.next_value()?,
                         Key::Verdict => c.verdict = map.next_value()?,
+                        Key::Foe => c.foe = map.next_value()?,
                     }
                 }
                 Ok(c)
@@ -516,7 +525,10 @@ impl DetectionConfig {
             .map_err(|e| e.in_section("magnitude"))?;
         self.mrf.validate().map_err(|e| e.in_section("mrf"))?;
         self.refine.validate().map_err(|e| e.in_section("refine"))?;
-        self.verdict.validate().map_err(|e| e.in_section("verdict"))
+        self.verdict
+            .validate()
+            .map_err(|e| e.in_section("verdict"))?;
+        self.foe.validate().map_err(|e| e.in_section("foe"))
     }
 }
 

@@ -33,8 +33,10 @@
 //! [`Detector`] holds every buffer; after the first pair no allocation
 //! happens (region lists grow only when more regions appear).
 
+pub(crate) mod background;
 pub(crate) mod config;
 pub(crate) mod data;
+pub(crate) mod figure;
 pub(crate) mod metrics;
 pub(crate) mod motion_type;
 pub(crate) mod mrf;
@@ -45,10 +47,12 @@ pub(crate) mod sweep;
 #[cfg(test)]
 mod tests;
 
+pub use background::{foe_of_affine, Background, DetectionFoe, FoeOrigin, FoeSource};
 pub use config::DetectionConfig;
+pub use figure::offaxis_figure;
 pub use metrics::{metrics, region_labels, DetectionMetrics, DetectionReport};
 pub use motion_type::{MotionType, Region};
-pub use sweep::{misalignment_sweep, sweep_table, SweepRow};
+pub use sweep::{misalignment_sweep, sweep_table, SweepOutcome, SweepRow};
 
 use crate::camera::{FocalPoint, Intrinsics, PixelPoint};
 use crate::error::FieldError;
@@ -104,6 +108,14 @@ pub struct DetectionSummary {
     /// The fitted inverse-depth plane `k = c0 + c1 x + c2 y` per frame
     /// (focal `x, y`) behind the per-pixel magnitude bound, when used.
     pub inverse_depth_plane: Option<[f64; 3]>,
+    /// The FOE the samples were tested against (focal units): the
+    /// background's, refined when [`DetectionSummary::foe_refined`].
+    pub foe: [f64; 2],
+    /// Where the background's FOE came from.
+    pub foe_origin: FoeOrigin,
+    /// Whether the joint FOE and plane refinement moved the FOE
+    /// ([`background::refine_foe`]).
+    pub foe_refined: bool,
 }
 
 /// The moving-object detector: configuration, intrinsics and reused buffers.
@@ -121,6 +133,8 @@ pub struct Detector {
     agg: Vec<f32>,
     tmp: Vec<f32>,
     plane_scratch: data::PlaneScratch,
+    refine_scratch: background::RefineScratch,
+    derot: Derivatives,
     icm: mrf::Icm,
     comps: regions::Components,
     moments: Vec<Moments>,
@@ -154,6 +168,8 @@ impl Detector {
             agg: Vec::new(),
             tmp: Vec::new(),
             plane_scratch: data::PlaneScratch::default(),
+            refine_scratch: background::RefineScratch::default(),
+            derot: Derivatives::default(),
             icm: mrf::Icm::default(),
             comps: regions::Components::default(),
             moments: Vec::new(),
@@ -208,24 +224,69 @@ impl Detector {
 
     /// Detection from precomputed derivatives of the pair (e.g.
     /// [`crate::motion::Estimator::derivatives`], so that the robot loop
-    /// computes them once). `d` must be on the grid of frames of the
-    /// detector's intrinsics (any cell size).
+    /// computes them once) while the camera translated towards `foe`, an
+    /// estimate refined as configured (`[detection.foe]`), without rotation:
+    /// [`Detector::detect_background`] with [`Background::given`]. `d` must
+    /// be on the grid of frames of the detector's intrinsics (any cell size).
     pub fn detect_with_derivatives(
         &mut self,
         d: &Derivatives,
         frame_interval: f64,
         foe: FocalPoint,
     ) -> Result<DetectionSummary, Degeneracy> {
+        self.detect_background(d, frame_interval, &Background::given(foe))
+    }
+
+    /// Detection from precomputed derivatives against the background motion
+    /// `bg` (its FOE and the rotation during the pair, see
+    /// [`background`]): the rotational flow is removed from `It`, the FOE
+    /// refined jointly with the inverse-depth plane unless it is the
+    /// centre assumption or `[detection.foe] refine_iterations = 0`, then
+    /// every sample is tested against the radial field of that FOE.
+    pub fn detect_background(
+        &mut self,
+        d: &Derivatives,
+        frame_interval: f64,
+        bg: &Background,
+    ) -> Result<DetectionSummary, Degeneracy> {
         self.reset_outputs();
-        let k = self.cam;
         if !(frame_interval.is_finite() && frame_interval > 0.0) {
             return Err(bad(format!(
                 "frame interval must be finite and > 0 (got {frame_interval})"
             )));
         }
-        if !foe.is_finite() {
+        if !bg.foe.is_finite() {
             return Err(bad("the FOE is not finite"));
         }
+        if !bg.rotation.is_finite() {
+            return Err(bad("the rotation during the pair is not finite"));
+        }
+        if bg.rotation == crate::observation::PanTilt::ZERO {
+            return self.detect_inner(d, frame_interval, bg);
+        }
+        let rot = crate::observation::PanTilt::new(
+            bg.rotation.a * frame_interval,
+            bg.rotation.b * frame_interval,
+        );
+        let mut derot = std::mem::take(&mut self.derot);
+        let r = if d.ix.len() == d.len() && d.iy.len() == d.len() && d.it.len() == d.len() {
+            background::derotate(d, &self.cam, rot, &mut derot);
+            self.detect_inner(&derot, frame_interval, bg)
+        } else {
+            self.detect_inner(d, frame_interval, bg)
+        };
+        self.derot = derot;
+        r
+    }
+
+    fn detect_inner(
+        &mut self,
+        d: &Derivatives,
+        frame_interval: f64,
+        bg: &Background,
+    ) -> Result<DetectionSummary, Degeneracy> {
+        let k = self.cam;
+        let (mut foe, origin) = (bg.foe, bg.origin);
         let n = d.cell;
         if n < 2
             || d.width + n - 1 != k.width
@@ -249,21 +310,48 @@ impl Detector {
         );
         let inv_tau_frame =
             motion_type::fit_divergence(&global, &k, GLOBAL_MAX_CONDITION).map(|f| f.1);
-        let plane = if cfg.magnitude.enabled && cfg.magnitude.plane.enabled {
+        let fit_plane = |foe: FocalPoint, xs: &[f32], sc: &mut data::PlaneScratch| {
             data::fit_inverse_depth(
                 d,
                 &k,
                 foe,
-                &self.xs,
+                xs,
                 cfg.gradient_threshold,
                 cfg.decision.confidence_gradient,
                 cfg.magnitude.plane.robust_scale_px,
                 cfg.magnitude.plane.passes,
-                &mut self.plane_scratch,
+                sc,
             )
+        };
+        let mut plane = if cfg.magnitude.enabled && cfg.magnitude.plane.enabled {
+            fit_plane(foe, &self.xs, &mut self.plane_scratch)
         } else {
             None
         };
+        let mut foe_refined = false;
+        if let (Some(c), true) = (
+            plane,
+            origin != FoeOrigin::Centre && cfg.foe.refine_iterations > 0,
+        ) {
+            let refined = background::refine_foe(
+                d,
+                &k,
+                &self.xs,
+                foe,
+                c,
+                cfg.gradient_threshold,
+                cfg.decision.confidence_gradient,
+                cfg.magnitude.plane.robust_scale_px,
+                cfg.foe.refine_iterations,
+                cfg.foe.max_distance,
+                &mut self.refine_scratch,
+            );
+            if let Some(e) = refined {
+                if let Some(c) = fit_plane(e, &self.xs, &mut self.plane_scratch) {
+                    (foe, plane, foe_refined) = (e, Some(c), true);
+                }
+            }
+        }
         let model = match (plane, inv_tau_frame) {
             _ if !cfg.magnitude.enabled => RadialModel::sign_only(foe),
             (Some(c), _) => RadialModel::plane(foe, c, &k, cfg),
@@ -442,7 +530,17 @@ impl Detector {
             flagged_pixels: flagged,
             regions: self.regions.len(),
             inverse_depth_plane: model.plane,
+            foe: [foe.x, foe.y],
+            foe_origin: origin,
+            foe_refined,
         })
+    }
+
+    /// Clears the labels and regions, for a pair that could not be tested
+    /// (e.g. its FOE is at infinity), so that nothing of the previous pair
+    /// is reported.
+    pub fn clear(&mut self) {
+        self.reset_outputs();
     }
 
     fn reset_outputs(&mut self) {

@@ -29,6 +29,7 @@ builtins!(
     "detect-aligned-lateral",
     "detect-aligned-approaching",
     "detect-static",
+    "detect-misaligned-8deg",
 );
 
 /// The default scenario run by README's first command.

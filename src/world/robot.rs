@@ -21,11 +21,14 @@
 //! physics (static clutter, the box pulled by a cord) and the renderer; it is
 //! placed where the camera's optical axis meets the floor at the start.
 
-use crate::camera::{FocalPoint, Intrinsics, Pose};
-use crate::detect::{metrics, region_labels, DetectionConfig, DetectionMetrics, Detector, Region};
+use crate::camera::{Intrinsics, Pose};
+use crate::detect::{
+    metrics, region_labels, Background, DetectionConfig, DetectionMetrics, Detector, FoeSource,
+    Region,
+};
 use crate::error::{finite, positive, FieldError};
-use crate::motion::{Estimator, EstimatorConfig};
-use crate::observation::{ObservationKind, PanTilt};
+use crate::motion::{Estimate, Estimator, EstimatorConfig};
+use crate::observation::{Degeneracy, ObservationKind, PanTilt};
 use crate::render::{Frame, Renderer};
 use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotWorld, StepReport};
 use crate::scene::{Scene, SceneConfig, SceneQuery, MOVING_BOX_ID};
@@ -224,6 +227,9 @@ pub struct DetectionOutcome {
     pub regions: Vec<Region>,
     /// Why detection failed, when it did.
     pub degeneracy: Option<&'static str>,
+    /// The FOE the pixels were tested against, pixels (`None` when
+    /// detection failed).
+    pub foe_px: Option<[f64; 2]>,
 }
 
 /// The simulated robot experiment, ready to run.
@@ -243,7 +249,7 @@ pub struct RobotExperiment {
     pair_poses: [(Pose, Option<Pose>); 2],
     detector: Option<Detector>,
     gt_mask: Vec<u8>,
-    last_detection: Option<(DetectionMetrics, Option<&'static str>)>,
+    last_detection: Option<(DetectionMetrics, Result<[f64; 2], &'static str>)>,
     velocity: DVec3,
     run: RobotLoopConfig,
     camera: Intrinsics,
@@ -519,32 +525,56 @@ impl RobotExperiment {
         Ok(())
     }
 
-    /// Runs the detector on the pair just estimated (same derivatives), with
-    /// the FOE at the image centre (the aligned configuration), and scores it
-    /// against the renderer's mask of the moving box in the second frame.
-    fn detect(&mut self) {
+    /// Runs the detector on the pair just estimated (same derivatives)
+    /// against the background motion of that estimate (its FOE and the
+    /// rotation `present` during the pair, `[detection.foe]`; or the image
+    /// centre with `source = "centre"`), and scores it against the
+    /// renderer's mask of the moving box in the second frame. A failed
+    /// estimate or an FOE at infinity is the detection's degeneracy.
+    fn detect(&mut self, est: Result<&Estimate, &Degeneracy>, present: PanTilt) {
         let Some(det) = &mut self.detector else {
             return;
         };
-        let out = det.detect_with_derivatives(
-            self.estimator.derivatives(),
-            self.run.frame_interval,
-            FocalPoint::new(0.0, 0.0),
-        );
+        let f = &det.config().foe;
+        let bg = match f.source {
+            FoeSource::Centre => Ok(Background::CENTRE),
+            FoeSource::Estimated => est.map_err(|d| d.clone()).and_then(|e| {
+                Background::from_estimate(
+                    e,
+                    self.estimator.config().method,
+                    present,
+                    f.max_distance,
+                )
+            }),
+        };
+        if bg.is_err() {
+            det.clear();
+        }
+        let out = bg.and_then(|bg| {
+            det.detect_background(self.estimator.derivatives(), self.run.frame_interval, &bg)
+        });
         self.frames[1].mask_into(MOVING_BOX_ID, &mut self.gt_mask);
         let m = metrics(det.labels(), &self.gt_mask);
-        self.last_detection = Some((m, out.err().map(|d| d.code())));
+        let cam = self.camera;
+        let foe_px = out
+            .map(|s| {
+                let p = cam.to_pixel(crate::camera::FocalPoint::new(s.foe[0], s.foe[1]));
+                [p.u, p.v]
+            })
+            .map_err(|d| d.code());
+        self.last_detection = Some((m, foe_px));
     }
 
     /// The detection of the last iteration (region labels are built here,
     /// not per iteration).
     pub fn last_detection(&self) -> Option<DetectionOutcome> {
-        let (det, (m, degeneracy)) = (self.detector.as_ref()?, self.last_detection.as_ref()?);
+        let (det, (m, outcome)) = (self.detector.as_ref()?, self.last_detection.as_ref()?);
         Some(DetectionOutcome {
             metrics: *m,
             labels: region_labels(det.regions()),
             regions: det.regions().to_vec(),
-            degeneracy: *degeneracy,
+            degeneracy: outcome.as_ref().err().copied(),
+            foe_px: outcome.as_ref().ok().copied(),
         })
     }
 
@@ -620,7 +650,7 @@ impl World for RobotExperiment {
             .estimator
             .estimate(&f0.gray, &f1.gray, self.run.frame_interval, present);
         let foe = est.as_ref().ok().and_then(|e| e.foe.map(|f| f.foe));
-        self.detect();
+        self.detect(est.as_ref(), present);
         Ok(Observed {
             sim_time: t0,
             truth: self.truth_at(&pose0, self.pair_poses[0].1.as_ref()),
@@ -699,6 +729,7 @@ impl World for RobotExperiment {
                     "recall": d.metrics.recall,
                     "precision": d.metrics.precision,
                     "status": d.degeneracy.unwrap_or("ok"),
+                    "foe_px": d.foe_px,
                 }),
             );
         }

@@ -187,3 +187,88 @@ fn nested_detection_errors_are_located_and_old_names_redirected() {
         assert!(shown.contains(t), "{t} not in\n{shown}");
     }
 }
+
+/// Issue 13 (part 3): 8.5° off axis in the robot loop (still 7.8° at the
+/// last pair), the detector tests against the estimated FOE: the box is
+/// found (measured IoU 0.685, 0.8% false positives, one `lateral` region);
+/// the same run with `[detection.foe] source = "centre"` is not (IoU 0.21,
+/// 23% false positives): the FOE plumbing of the robot loop is what makes
+/// the difference.
+#[test]
+fn misaligned_robot_detects_with_the_estimated_foe_not_the_centre() {
+    let v = detection("detect-misaligned-8deg");
+    let iou = v["iou"].as_f64().unwrap();
+    assert!(iou >= 0.6, "IoU {iou}: {v}");
+    assert!(
+        v["false_positive_fraction"].as_f64().unwrap() <= 0.01,
+        "{v}"
+    );
+    assert_eq!(labels(&v), vec!["lateral"], "{v}");
+    let foe = crate::common::f64s(&v["foe_px"]);
+    assert!((foe[0] - 91.0).abs() > 10.0, "FOE off centre: {v}");
+    let d = tmpdir("misaligned-centre");
+    let text = dynservo::scenario::builtin::get("detect-misaligned-8deg").unwrap();
+    let p = d.join("centre.toml");
+    std::fs::write(
+        &p,
+        text.replace("source = \"estimated\"", "source = \"centre\""),
+    )
+    .unwrap();
+    let out = crate::common::dynservo(
+        &[
+            "run",
+            p.to_str().unwrap(),
+            "--quiet",
+            "--json",
+            "c.json",
+            "--out",
+            "c.rrd",
+        ],
+        &d,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("c.json")).unwrap()).unwrap();
+    let c = &c["detection"];
+    assert!(c["iou"].as_f64().unwrap_or(0.0) < 0.5, "{c}");
+    assert!(c["false_positive_fraction"].as_f64().unwrap() > 0.05, "{c}");
+    assert_eq!(crate::common::f64s(&c["foe_px"]), vec![91.0, 64.0], "{c}");
+}
+
+/// `[detection.foe]` errors are located and named like the other tables'.
+#[test]
+fn detection_foe_errors_are_located() {
+    use crate::common::dynservo;
+    let d = tmpdir("detection-foe-errors");
+    for (name, section, at, expect) in [
+        (
+            "iters.toml",
+            "[detection]\n[detection.foe]\nrefine_iterations = 50\n",
+            "50",
+            "detection.foe.refine_iterations",
+        ),
+        (
+            "source.toml",
+            "[detection.foe]\nsource = \"nowhere\"\n",
+            "\"nowhere\"",
+            "unknown variant",
+        ),
+        (
+            "dist.toml",
+            "[detection.foe]\nmax_distance = -1.0\n",
+            "-1.0",
+            "detection.foe.max_distance",
+        ),
+    ] {
+        let p = with_detection(&d, name, section);
+        let out = dynservo(&["run", p.to_str().unwrap()], &d);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(&position(&p, at)), "{name}: {err}");
+        assert!(err.contains(expect), "{name}: {err}");
+    }
+}

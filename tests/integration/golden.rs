@@ -26,7 +26,7 @@ fn golden(name: &str) -> Vec<u8> {
 fn every_builtin_gives_its_golden_csv() {
     let d = tmpdir("golden-lib");
     let names = dynservo::scenario::builtin::names();
-    assert_eq!(names.len(), 19, "a new built-in needs its golden CSV");
+    assert_eq!(names.len(), 20, "a new built-in needs its golden CSV");
     for name in names {
         let loaded = dynservo::scenario::load(name).unwrap();
         let opts = RunOptions {
