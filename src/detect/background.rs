@@ -187,7 +187,8 @@ pub fn foe_of_affine(params: &AffineParams, rotation: PanTilt) -> Result<FocalPo
     let (a2, a3, a5, a6) = (params.a2(), params.a3(), params.a5(), params.a6());
     let det = a2 * a6 - a3 * a5;
     let scale = (a2 * a2 + a3 * a3 + a5 * a5 + a6 * a6).max(f64::MIN_POSITIVE);
-    if !(det.abs() > 1e-6 * scale) {
+    // NaN-safe: a NaN determinant is singular too.
+    if det.abs().partial_cmp(&(1e-6 * scale)) != Some(std::cmp::Ordering::Greater) {
         return Err(Degeneracy::FoeAtInfinity);
     }
     let foe = FocalPoint {
@@ -252,7 +253,7 @@ pub struct RefineScratch {
 /// Stops early when the FOE moves by less than 0.05 px. `None` when a step
 /// is singular or leaves a non-finite or non-positive plane, or an FOE
 /// beyond `max_distance` (the caller keeps `foe0`).
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 pub fn refine_foe(
     d: &Derivatives,
     cam: &Intrinsics,
@@ -346,6 +347,7 @@ pub fn refine_foe(
 
 /// Solves `a x = b` (5 × 5) by Gaussian elimination with partial pivoting;
 /// `None` when a pivot is negligible.
+#[allow(clippy::needless_range_loop)]
 fn solve5(mut a: [[f64; 5]; 5], mut b: [f64; 5]) -> Option<[f64; 5]> {
     let norm = a.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     if !(norm > 0.0 && norm.is_finite()) {
@@ -353,7 +355,7 @@ fn solve5(mut a: [[f64; 5]; 5], mut b: [f64; 5]) -> Option<[f64; 5]> {
     }
     for c in 0..5 {
         let p = (c..5).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
-        if !(a[p][c].abs() > 1e-14 * norm) {
+        if a[p][c].abs().partial_cmp(&(1e-14 * norm)) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         a.swap(c, p);

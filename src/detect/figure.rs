@@ -3,8 +3,8 @@
 //! detected once with the FOE assumed at the image centre (left) and once
 //! against the estimated FOE (right). Each panel is the second frame
 //! darkened, the pixels labelled moving in white (as Fig. 16 shades them),
-//! the outline of the true box mask in mid-gray, a black cross at the true
-//! FOE and a white one at the FOE the detector used.
+//! the outline of the true box mask in mid-gray, a square around the true
+//! FOE and a cross (white on black) at the FOE the detector used.
 
 use crate::detect::sweep::{default_scene_renderer, render_pair, PairSpec};
 use crate::detect::{Background, DetectionConfig, Detector};
@@ -69,8 +69,8 @@ pub fn offaxis_figure(
             }
         }
         let used = k.to_pixel(crate::camera::FocalPoint::new(s.foe[0], s.foe[1]));
-        cross(&mut out, x0, w, truth.u, truth.v, 0.0, 6);
-        cross(&mut out, x0, w, used.u, used.v, 255.0, 4);
+        square(&mut out, x0, w, truth.u, truth.v, 7);
+        cross(&mut out, x0, w, used.u, used.v, 255.0, 5);
     }
     let s = scale.max(1);
     let mut big = GrayImage::new(out.width * s, out.height * s);
@@ -83,14 +83,42 @@ pub fn offaxis_figure(
 }
 
 /// Draws a `+` of half-size `r` at `(u, v)` (pixels of a panel starting at
-/// column `x0`, `w` wide) in gray `g`, clipped to the panel.
+/// column `x0`, `w` wide): three pixels wide in black with a one-pixel
+/// core in `g`, so that it shows on any background; clipped to the panel.
 fn cross(img: &mut GrayImage, x0: usize, w: usize, u: f64, v: f64, g: f32, r: i64) {
     let (cu, cv) = (u.floor() as i64, v.floor() as i64);
+    let mut put = |pu: i64, pv: i64, val: f32| {
+        if pu >= 0 && (pu as usize) < w && pv >= 0 && (pv as usize) < img.height {
+            img.set(x0 + pu as usize, pv as usize, val);
+        }
+    };
+    for d in -r - 1..=r + 1 {
+        for t in -1..=1 {
+            put(cu + d, cv + t, 0.0);
+            put(cu + t, cv + d, 0.0);
+        }
+    }
     for d in -r..=r {
-        for (pu, pv) in [(cu + d, cv), (cu, cv + d)] {
-            if pu >= 0 && (pu as usize) < w && pv >= 0 && (pv as usize) < img.height {
-                img.set(x0 + pu as usize, pv as usize, g);
-            }
+        put(cu + d, cv, g);
+        put(cu, cv + d, g);
+    }
+}
+
+/// Draws the outline of a square of half-side `r` at `(u, v)`, two pixels
+/// wide (black inside, white outside), clipped to the panel.
+fn square(img: &mut GrayImage, x0: usize, w: usize, u: f64, v: f64, r: i64) {
+    let (cu, cv) = (u.floor() as i64, v.floor() as i64);
+    let mut put = |pu: i64, pv: i64, val: f32| {
+        if pu >= 0 && (pu as usize) < w && pv >= 0 && (pv as usize) < img.height {
+            img.set(x0 + pu as usize, pv as usize, val);
+        }
+    };
+    for (rr, val) in [(r + 1, 255.0), (r, 0.0)] {
+        for d in -rr..=rr {
+            put(cu + d, cv - rr, val);
+            put(cu + d, cv + rr, val);
+            put(cu - rr, cv + d, val);
+            put(cu + rr, cv + d, val);
         }
     }
 }

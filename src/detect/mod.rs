@@ -1,12 +1,19 @@
-//! Qualitative detection of moving objects by a camera aligned with its own
-//! translation (§6.3, after Bouthemy & François, ref. \[9\]).
+//! Qualitative detection of moving objects by a translating camera (§6.3,
+//! after Bouthemy & François, ref. \[9\]).
 //!
-//! Once the optical axis is aligned (Eq. 8: FOE at the image centre), a
-//! static scene's image motion is radial from the FOE, `(p − FOE) WΔt/Z`;
-//! an object that moves by itself breaks that pattern. Per frame pair:
+//! A static scene's image motion is radial from the FOE, `(p − FOE) WΔt/Z`,
+//! plus the rotational flow of Eq. 2 when the camera turns; an object that
+//! moves by itself breaks that pattern. The FOE is not assumed at the image
+//! centre (the aligned camera of Eq. 8; [`Background::CENTRE`] keeps that
+//! assumption): it is the estimator's for the pair, refined jointly with
+//! the floor's inverse-depth plane, and the rotation during the pair is
+//! removed first ([`background`], [`Detector::detect_background`]). Per
+//! frame pair:
 //!
-//! 1. derivatives `Ix, Iy, It` ([`crate::motion`], or supplied by the caller);
+//! 1. derivatives `Ix, Iy, It` ([`crate::motion`], or supplied by the
+//!    caller), the rotational flow removed from `It`;
 //! 2. the whole-image affine fit (§5.3) gives `1/τc = (a2 + a6)/2` (Eq. 17);
+//!    the FOE is refined with the inverse-depth plane (`background::refine_foe`);
 //!    the static scene's magnitude bound is per pixel, from the inverse-depth
 //!    plane `WΔt/Z = c0 + c1 x + c2 y` fitted robustly on the pair (exact for
 //!    the floor under translation towards the FOE), or global from `1/τc`

@@ -117,21 +117,22 @@ fn misalignment_degrades_detection_with_the_centre_assumption() {
     );
 }
 
-/// The centre-assumption column of the misalignment table of
-/// docs/PERFORMANCE.md ("Detection accuracy against misalignment"),
-/// pinned: IoU and false-positive fraction at every tilt, to the precision
-/// the table prints (the numbers of the detector before it used the
-/// estimated FOE: the centre assumption is unchanged).
+/// The misalignment table of docs/PERFORMANCE.md ("Detection accuracy
+/// against misalignment"), pinned to the precision it prints: the centre
+/// assumption's IoU and false-positive fraction (the numbers of the
+/// detector before it used the estimated FOE: the centre assumption is
+/// unchanged), and the estimated FOE's IoU and static-scene flagged fraction.
 #[test]
 fn misalignment_table_of_performance_md_holds() {
-    let table: [(f64, f64, f64); 7] = [
-        (0.0, 0.794, 0.0054),
-        (2.5, 0.803, 0.0054),
-        (5.0, 0.484, 0.0375),
-        (7.5, 0.090, 0.3871),
-        (10.0, 0.075, 0.4846),
-        (12.5, 0.058, 0.6510),
-        (15.0, 0.054, 0.7044),
+    // (tilt, IoU centre, false positives centre, IoU estimated, static flagged estimated)
+    let table: [(f64, f64, f64, f64, f64); 7] = [
+        (0.0, 0.794, 0.0054, 0.794, 0.0000),
+        (2.5, 0.803, 0.0054, 0.800, 0.0022),
+        (5.0, 0.484, 0.0375, 0.802, 0.0024),
+        (7.5, 0.090, 0.3871, 0.802, 0.0023),
+        (10.0, 0.075, 0.4846, 0.807, 0.0023),
+        (12.5, 0.058, 0.6510, 0.806, 0.0021),
+        (15.0, 0.054, 0.7044, 0.805, 0.0019),
     ];
     let tilts: Vec<f64> = table.iter().map(|r| r.0).collect();
     let rows = misalignment_sweep(
@@ -143,7 +144,7 @@ fn misalignment_table_of_performance_md_holds() {
     .unwrap();
     let printed = sweep_table(&rows);
     println!("{printed}");
-    for (row, (tilt, iou, fp)) in rows.iter().zip(table) {
+    for (row, (tilt, iou, fp, iou_e, st_e)) in rows.iter().zip(table) {
         let got = row.centre.iou.unwrap_or(0.0);
         assert!(
             (got - iou).abs() <= 5e-4,
@@ -153,6 +154,16 @@ fn misalignment_table_of_performance_md_holds() {
         assert!(
             (f - fp).abs() <= 5e-5,
             "{tilt}°: false positives {f} vs {fp}\n{printed}"
+        );
+        let got = row.estimated.iou.unwrap_or(0.0);
+        assert!(
+            (got - iou_e).abs() <= 5e-4,
+            "{tilt}°: IoU (estimated) {got} vs {iou_e}\n{printed}"
+        );
+        let f = row.estimated.static_flagged_fraction;
+        assert!(
+            (f - st_e).abs() <= 5e-5,
+            "{tilt}°: static flagged (estimated) {f} vs {st_e}\n{printed}"
         );
     }
 }
