@@ -105,28 +105,55 @@ fn render_cases(out: &mut Vec<Case>) -> Result<(), String> {
     Ok(())
 }
 
+/// Detection on the rendered pair, from the estimator's derivatives: the
+/// aligned pair with the FOE assumed at the centre (the row of earlier
+/// versions), and the pair 10° off axis against the FOE the estimator
+/// found, refined (issue 13, part 3: the default).
 fn detection_cases(out: &mut Vec<Case>) -> Result<(), String> {
     use crate::detect::sweep::{default_scene_renderer, render_pair, PairSpec};
-    use crate::detect::{DetectionConfig, Detector};
+    use crate::detect::{Background, DetectionConfig, Detector};
     let (scene, mut r) = setup("detection scene", default_scene_renderer())?;
-    let spec = PairSpec::default();
-    let pair = setup("detection pair", render_pair(&mut r, &scene, &spec))?;
     let k = *r.intrinsics();
-    let mut est = setup("estimator", Estimator::new(k, EstimatorConfig::default()))?;
-    setup(
-        "estimate of the detection pair",
-        est.estimate(&pair.f0, &pair.f1, spec.frame_interval, PanTilt::ZERO),
-    )?;
-    let mut det = setup("detector", Detector::new(k, DetectionConfig::default()))?;
-    let centre = crate::camera::FocalPoint::new(0.0, 0.0);
-    let dt = spec.frame_interval;
-    out.push(Case {
-        group: "detect",
-        name: "detection from the estimator's derivatives (rendered pair, pulled box)".into(),
-        size: Some((k.width, k.height)),
-        target_ms: Some(0.5),
-        run: Box::new(move || ok(det.detect_with_derivatives(est.derivatives(), dt, centre))),
-    });
+    for (tilt, name) in [
+        (
+            0.0,
+            "detection from the estimator's derivatives (rendered pair, pulled box)",
+        ),
+        (
+            10.0,
+            "detection against the estimated FOE, refined (10° off axis, pulled box)",
+        ),
+    ] {
+        let spec = PairSpec {
+            tilt_deg: tilt,
+            ..Default::default()
+        };
+        let pair = setup("detection pair", render_pair(&mut r, &scene, &spec))?;
+        let cfg = EstimatorConfig::default();
+        let mut est = setup("estimator", Estimator::new(k, cfg.clone()))?;
+        let e = setup(
+            "estimate of the detection pair",
+            est.estimate(&pair.f0, &pair.f1, spec.frame_interval, PanTilt::ZERO),
+        )?;
+        let dc = DetectionConfig::default();
+        let bg = if tilt == 0.0 {
+            Background::CENTRE
+        } else {
+            setup(
+                "background of the detection pair",
+                Background::from_estimate(&e, cfg.method, PanTilt::ZERO, dc.foe.max_distance),
+            )?
+        };
+        let mut det = setup("detector", Detector::new(k, dc))?;
+        let dt = spec.frame_interval;
+        out.push(Case {
+            group: "detect",
+            name: name.into(),
+            size: Some((k.width, k.height)),
+            target_ms: Some(0.5),
+            run: Box::new(move || ok(det.detect_background(est.derivatives(), dt, &bg))),
+        });
+    }
     Ok(())
 }
 

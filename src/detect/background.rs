@@ -280,6 +280,8 @@ pub fn refine_foe(
         &mut sc.w0,
     ] {
         v.clear();
+        // Room for every strided sample once: never grows afterwards.
+        v.reserve(d.width.div_ceil(STRIDE) * d.height.div_ceil(STRIDE));
     }
     for j in (0..d.height).step_by(STRIDE) {
         let y = ((j as f64 + off - cam.cy) / cam.fy) as f32;

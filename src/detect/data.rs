@@ -151,7 +151,7 @@ pub fn fit_inverse_depth(
     let off = d.offset();
     // Gather the textured samples once (compact, for tight passes).
     let sc = scratch;
-    sc.clear();
+    sc.clear(d.width.div_ceil(FIT_STRIDE) * d.height.div_ceil(FIT_STRIDE));
     for j in (0..d.height).step_by(FIT_STRIDE) {
         let y = ((j as f64 + off - cam.cy) / cam.fy) as f32;
         let dy = y - ey;
@@ -236,7 +236,9 @@ pub struct PlaneScratch {
 }
 
 impl PlaneScratch {
-    fn clear(&mut self) {
+    /// Empties the buffers, with room for `capacity` samples (reserved once,
+    /// so that a pair with more textured samples does not allocate).
+    fn clear(&mut self, capacity: usize) {
         for v in [
             &mut self.x,
             &mut self.y,
@@ -246,6 +248,7 @@ impl PlaneScratch {
             &mut self.w0,
         ] {
             v.clear();
+            v.reserve(capacity);
         }
     }
 }

@@ -162,6 +162,9 @@ impl Detector {
         cam.validate()
             .map_err(|e| FieldError::new("intrinsics", e.to_string()))?;
         cfg.validate()?;
+        // At most one region per `min_pixels` samples: reserved once, so
+        // that more regions than in any earlier pair never allocate.
+        let max_regions = cam.width * cam.height / cfg.regions.min_pixels.max(1) + 1;
         Ok(Self {
             cam,
             cfg,
@@ -179,8 +182,8 @@ impl Detector {
             derot: Derivatives::default(),
             icm: mrf::Icm::default(),
             comps: regions::Components::default(),
-            moments: Vec::new(),
-            regions: Vec::new(),
+            moments: Vec::with_capacity(max_regions),
+            regions: Vec::with_capacity(max_regions),
             labels: vec![0; cam.width * cam.height],
         })
     }

@@ -36,6 +36,11 @@ impl Components {
         self.index.clear();
         self.index.resize(w * h, 0);
         self.list.clear();
+        // Capacity for the worst case once (every sample pushed once; at
+        // most one kept component per `min_samples` samples), so that a
+        // larger region or more regions than before never allocate.
+        self.stack.reserve(w * h);
+        self.list.reserve(w * h / min_samples.max(1) + 1);
         const UNSEEN: u32 = u32::MAX;
         // Mark moving samples as unseen.
         for j in 0..h {
