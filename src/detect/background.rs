@@ -404,6 +404,34 @@ mod tests {
     }
 
     #[test]
+    fn far_or_missing_foe_is_at_infinity() {
+        use crate::observation::{AffineObservation, Observation};
+        // u = 0.01 (x − 20), v = 0.01 y: the FOE 20 focal units away.
+        let params = AffineParams([-0.2, 0.01, 0.0, 0.0, 0.0, 0.01]);
+        let est = Estimate {
+            observation: Observation::Affine(AffineObservation {
+                params,
+                rotation_during: PanTilt::ZERO,
+            }),
+            foe: None,
+            affine: Some(params),
+            quadratic: None,
+            pixels_used: 100,
+            condition: Some(1.0),
+        };
+        let far = Background::from_estimate(&est, Method::Robust, PanTilt::ZERO, 10.0);
+        assert_eq!(far, Err(Degeneracy::FoeAtInfinity));
+        let b = Background::from_estimate(&est, Method::Affine, PanTilt::ZERO, 30.0).unwrap();
+        assert!(
+            (b.foe.x - 20.0).abs() < 1e-9 && b.origin == FoeOrigin::Affine,
+            "{b:?}"
+        );
+        // The `foe` method without a sign-count FOE.
+        let none = Background::from_estimate(&est, Method::Foe, PanTilt::ZERO, 10.0);
+        assert_eq!(none, Err(Degeneracy::FoeAtInfinity));
+    }
+
+    #[test]
     fn refinement_recovers_an_offset_foe_on_a_synthetic_plane() {
         let cam = Intrinsics::new(60, 40, 80.0, 80.0, 30.0, 20.0).unwrap();
         let mut d = Derivatives {
