@@ -15,6 +15,8 @@
 //! - `[detection.verdict]`: when a region is `approaching` or `receding`;
 //! - `[detection.tracking]`: regions associated across pairs into tracks
 //!   with an integrated verdict ([`crate::detect::track`]).
+//! - `[detection.foe]`: where the FOE of the per-pixel test comes from (the
+//!   estimator's, refined, or the image centre; [`crate::detect::background`]).
 //!
 //! The knobs were flat `[detection]` fields before; an old flat name is an
 //! error that names its new place ([`moved_to`]).
@@ -48,6 +50,8 @@ pub struct DetectionConfig {
     pub verdict: VerdictConfig,
     /// Tracks across pairs.
     pub tracking: crate::detect::track::TrackingConfig,
+    /// Where the FOE of the per-pixel test comes from (`[detection.foe]`).
+    pub foe: crate::detect::DetectionFoe,
 }
 
 /// `[detection.decision]`: the sign test, the normal-flow residual and the
@@ -268,6 +272,7 @@ impl Default for DetectionConfig {
             refine: RefineConfig::default(),
             verdict: VerdictConfig::default(),
             tracking: Default::default(),
+            foe: crate::detect::DetectionFoe::default(),
         }
     }
 }
@@ -322,6 +327,7 @@ const FIELDS: &[&str] = &[
     "refine",
     "verdict",
     "tracking",
+    "foe",
 ];
 
 /// A key of `[detection]`; an old flat name or an unknown key is an error
@@ -338,6 +344,7 @@ enum Key {
     Refine,
     Verdict,
     Tracking,
+    Foe,
 }
 
 impl<'de> serde::Deserialize<'de> for Key {
@@ -360,6 +367,7 @@ impl<'de> serde::Deserialize<'de> for Key {
                     "refine" => Key::Refine,
                     "verdict" => Key::Verdict,
                     "tracking" => Key::Tracking,
+                    "foe" => Key::Foe,
                     _ => {
                         return Err(match moved_to(v) {
                             Some(new) => E::custom(format!(
@@ -402,6 +410,7 @@ impl<'de> serde::Deserialize<'de> for DetectionConfig {
                         Key::Refine => c.refine = map.next_value()?,
                         Key::Verdict => c.verdict = map.next_value()?,
                         Key::Tracking => c.tracking = map.next_value()?,
+                        Key::Foe => c.foe = map.next_value()?,
                     }
                 }
                 Ok(c)
@@ -530,7 +539,8 @@ impl DetectionConfig {
             .map_err(|e| e.in_section("verdict"))?;
         self.tracking
             .validate()
-            .map_err(|e| e.in_section("tracking"))
+            .map_err(|e| e.in_section("tracking"))?;
+        self.foe.validate().map_err(|e| e.in_section("foe"))
     }
 }
 

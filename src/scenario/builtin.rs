@@ -31,6 +31,7 @@ builtins!(
     "detect-static",
     "robot-vel22-continuous-filtered",
     "robot-vel22-moving-box-filtered",
+    "detect-misaligned-8deg",
 );
 
 /// The default scenario run by README's first command.
