@@ -87,6 +87,35 @@ fn motion_cases(out: &mut Vec<Case>) -> Result<(), String> {
     Ok(())
 }
 
+/// The robust estimator on a real-photograph pair (issue 13: ≤ 0.7 ms at
+/// 182 × 128, ≤ 1.5 ms at 320 × 240): `camera` with its FOE outside the
+/// image at (−0.3, −0.7), from `crate::motion::photo`.
+fn photo_cases(out: &mut Vec<Case>) -> Result<(), String> {
+    use crate::motion::photo::{motion_specs, photo, photo_pair, test_camera};
+    let src = setup("photograph", photo("camera"))?;
+    for ((w, h), target) in [((182, 128), 0.7), ((320, 240), 1.5)] {
+        let k = setup("camera", test_camera(w, h))?;
+        let spec = motion_specs(k.fx)
+            .into_iter()
+            .find(|s| s.name == "foe(-0.3,-0.7)")
+            .ok_or("no foe(-0.3,-0.7) motion")?;
+        let p = setup("photo pair", photo_pair("camera", &src, &spec, &k))?;
+        let cfg = EstimatorConfig {
+            method: Method::Robust,
+            ..EstimatorConfig::default()
+        };
+        let mut est = setup("estimator", Estimator::new(k, cfg))?;
+        out.push(Case {
+            group: "motion",
+            name: "robust multiresolution, photograph (camera, FOE (−0.3, −0.7))".into(),
+            size: Some((w, h)),
+            target_ms: Some(target),
+            run: Box::new(move || ok(est.estimate(&p.f0, &p.f1, 1.0, PanTilt::ZERO))),
+        });
+    }
+    Ok(())
+}
+
 fn render_cases(out: &mut Vec<Case>) -> Result<(), String> {
     let scene = setup("default scene", Scene::from_config(&SceneConfig::default()))?;
     for ((w, h), target) in [((182, 128), 0.3), ((640, 480), 3.0)] {
@@ -296,6 +325,7 @@ misalignment_deg = [20.0, 35.0]
 pub fn cases() -> Result<Vec<Case>, String> {
     let mut out = Vec::new();
     motion_cases(&mut out)?;
+    photo_cases(&mut out)?;
     render_cases(&mut out)?;
     detection_cases(&mut out)?;
     robot_cases(&mut out)?;

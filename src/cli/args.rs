@@ -88,6 +88,17 @@ pub enum Command {
     /// joins the shards. A killed sweep is completed with `--resume`.
     /// Exit status 2 on a bad sweep file or output directory.
     Sweep(SweepArgs),
+    /// Export the real-photograph test set (issue 13): bundled photographs
+    /// warped by known affine and homography motions, at 182×128 and
+    /// 320×240, as PNG pairs plus `truth.json`; prints the robust
+    /// estimator's accuracy on each pair.
+    ///
+    /// Exit status 2 when the directory cannot be written.
+    Photos {
+        /// Directory to write (created if missing).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
     /// Time every stage of the pipeline and print a table.
     Bench {
         /// Fewer repetitions (a quick look, noisier figures).

@@ -5,6 +5,7 @@
 
 mod args;
 mod estimate;
+mod photos;
 mod sweep;
 
 pub use args::{Cli, Command, EstimateArgs, RunArgs, SweepAction, SweepArgs};
@@ -86,6 +87,7 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             Ok(())
         }
         Command::Sweep(a) => sweep::sweep(&a),
+        Command::Photos { out } => photos::photos(&out),
         Command::Bench { quick } => {
             crate::bench::print_table(quick).map_err(|e| RunError::Failed(format!("bench: {e}")))
         }

@@ -39,6 +39,7 @@ pub(crate) mod derivatives;
 pub(crate) mod foe;
 pub mod io;
 pub(crate) mod normal_flow;
+pub mod photo;
 pub(crate) mod pyramid;
 pub(crate) mod quadratic;
 pub(crate) mod report;
@@ -476,6 +477,18 @@ impl Estimator {
     /// grid of [`Estimator::derivatives`]) after a successful robust estimate.
     pub fn inlier_weights(&self) -> Option<&GrayImage> {
         self.have_weights.then(|| self.robust.weights())
+    }
+
+    /// The predicted standard deviation of the robust estimator's flow at
+    /// the image corners for the last pair, pixels per frame (see
+    /// `RobustEstimator::flow_sd_px`; `None` for the other methods or when
+    /// the estimate failed before the finest level).
+    pub fn robust_flow_sd_px(&self) -> Option<f64> {
+        if self.cfg.method == Method::Robust {
+            self.robust.flow_sd_px()
+        } else {
+            None
+        }
     }
 
     /// Normal-flow arrows of the last pair (see

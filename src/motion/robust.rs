@@ -61,6 +61,12 @@ pub struct RobustConfig {
     /// A level stops iterating when the update moves no image corner by more
     /// than this many pixels.
     pub convergence_px: f64,
+    /// A larger predicted standard deviation of the final flow at the image
+    /// corners (pixels per frame, from `σ̂² N⁻¹`: the robust scale and the
+    /// Tukey-weighted normal matrix of the last iteration) is
+    /// `low_confidence` instead of an estimate (default 0.05 px; see
+    /// [`RobustEstimator::flow_sd_px`]).
+    pub max_flow_sd_px: f64,
 }
 
 impl Default for RobustConfig {
@@ -75,6 +81,7 @@ impl Default for RobustConfig {
             min_level_size: 24,
             scale_samples: 4096,
             convergence_px: 0.005,
+            max_flow_sd_px: 0.05,
         }
     }
 }
@@ -109,6 +116,7 @@ impl RobustConfig {
         crate::error::positive("tukey_c", self.tukey_c)?;
         crate::error::positive("min_scale", self.min_scale)?;
         crate::error::positive("convergence_px", self.convergence_px)?;
+        crate::error::positive("max_flow_sd_px", self.max_flow_sd_px)?;
         if self.min_level_size < 8 {
             return Err(FieldError::new("min_level_size", "must be at least 8"));
         }
@@ -238,6 +246,7 @@ pub struct RobustEstimator {
     xs: Vec<f32>,
     absres: Vec<f32>,
     weights: GrayImage,
+    flow_sd_px: Option<f64>,
 }
 
 /// Residual of sample `(j, i)` for the increment `δ` in level pixels: the
@@ -284,6 +293,16 @@ impl RobustEstimator {
         &self.weights
     }
 
+    /// The predicted standard deviation (pixels per frame) of the last
+    /// estimate's flow, the largest over the four image corners:
+    /// `sqrt(J Σ Jᵀ)` with `Σ = σ̂² N⁻¹` (robust scale σ̂, Tukey-weighted
+    /// normal matrix `N` of the final iteration at full resolution) and `J`
+    /// the flow's Jacobian at the corner. `None` before an estimate or when
+    /// the last one failed before the finest level.
+    pub fn flow_sd_px(&self) -> Option<f64> {
+        self.flow_sd_px
+    }
+
     /// Number of pyramid levels that `cfg` allows for an image of this size.
     pub fn usable_levels(width: usize, height: usize, cfg: &RobustConfig) -> usize {
         let mut n = 1;
@@ -320,6 +339,8 @@ impl RobustEstimator {
         let mut last: Result<AffineFit, Degeneracy> = Err(Degeneracy::NoTexture { pixels_used: 0 });
         let mut scale = f32::INFINITY;
         let mut final_state: Option<(Roi, [f64; 8])> = None;
+        let mut final_moments: Option<Moments> = None;
+        self.flow_sd_px = None;
         for level in (0..n_levels).rev() {
             let k = level_intrinsics(cam, level);
             if level == 0 {
@@ -363,6 +384,9 @@ impl RobustEstimator {
                     };
                     match solved {
                         Ok(f) => {
+                            if level == 0 {
+                                final_moments = Some(mo);
+                            }
                             delta[..6].copy_from_slice(&f.params.0);
                             if let Some(q) = f.quadratic {
                                 delta[6..].copy_from_slice(&q);
@@ -410,6 +434,18 @@ impl RobustEstimator {
             return Err(Degeneracy::NonFinite {
                 what: "robust affine parameters",
             });
+        }
+        if let Some(mo) = final_moments {
+            let sd = flow_sd_px(&mo, cam, scale as f64, quad);
+            if !sd.is_finite() {
+                return Err(Degeneracy::NonFinite {
+                    what: "flow standard deviation",
+                });
+            }
+            self.flow_sd_px = Some(sd);
+            if sd > cfg.max_flow_sd_px {
+                return Err(Degeneracy::LowConfidence { flow_sd_px: sd });
+            }
         }
         Ok(fit)
     }
@@ -527,6 +563,73 @@ impl RobustEstimator {
             }
         }
     }
+}
+
+/// The predicted standard deviation of the flow at the image corners of `k`
+/// (pixels), `max sqrt(J σ² N⁻¹ Jᵀ)` over the corners, for the moments `mo`
+/// and the residual scale `sigma` (gray levels); NaN when `N` is singular
+/// (the caller turns it into a typed outcome).
+fn flow_sd_px(mo: &Moments, k: &Intrinsics, sigma: f64, quad: bool) -> f64 {
+    let (x0, x1, y0, y1) = k.focal_bounds();
+    let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)];
+    let var = |n_inv: &dyn Fn(&[f64], &[f64]) -> f64, ju: &[f64], jv: &[f64]| {
+        sigma * sigma * (n_inv(ju, ju) + n_inv(jv, jv))
+    };
+    let mut worst = 0f64;
+    if quad {
+        let (n, _) = crate::motion::quadratic::normal_equations(mo, k);
+        let Some(ni) = n.try_inverse() else {
+            return f64::NAN;
+        };
+        let q = |a: &[f64], b: &[f64]| {
+            let (a, b) = (
+                nalgebra::SVector::<f64, 8>::from_column_slice(a),
+                nalgebra::SVector::<f64, 8>::from_column_slice(b),
+            );
+            (a.transpose() * ni * b)[0]
+        };
+        for (x, y) in corners {
+            let ju = [
+                k.fx,
+                k.fx * x,
+                k.fx * y,
+                0.0,
+                0.0,
+                0.0,
+                k.fx * x * x,
+                k.fx * x * y,
+            ];
+            let jv = [
+                0.0,
+                0.0,
+                0.0,
+                k.fy,
+                k.fy * x,
+                k.fy * y,
+                k.fy * x * y,
+                k.fy * y * y,
+            ];
+            worst = worst.max(var(&q, &ju, &jv));
+        }
+    } else {
+        let (n, _) = mo.normal_equations(k);
+        let Some(ni) = n.try_inverse() else {
+            return f64::NAN;
+        };
+        let q = |a: &[f64], b: &[f64]| {
+            let (a, b) = (
+                nalgebra::SVector::<f64, 6>::from_column_slice(a),
+                nalgebra::SVector::<f64, 6>::from_column_slice(b),
+            );
+            (a.transpose() * ni * b)[0]
+        };
+        for (x, y) in corners {
+            let ju = [k.fx, k.fx * x, k.fx * y, 0.0, 0.0, 0.0];
+            let jv = [0.0, 0.0, 0.0, k.fy, k.fy * x, k.fy * y];
+            worst = worst.max(var(&q, &ju, &jv));
+        }
+    }
+    worst.sqrt()
 }
 
 /// Largest displacement (pixels of the level of `k`) of an increment at the

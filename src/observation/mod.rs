@@ -212,6 +212,15 @@ pub enum Degeneracy {
         /// What is wrong.
         reason: String,
     },
+    /// The robust estimate is too uncertain to be used: the predicted
+    /// standard deviation of its flow at the image corners (from the robust
+    /// residual scale and the weighted normal matrix, `σ̂² N⁻¹`) exceeds
+    /// `[estimator.robust] max_flow_sd_px` (a nearly textureless view,
+    /// e.g. sky).
+    LowConfidence {
+        /// The predicted standard deviation of the flow, pixels per frame.
+        flow_sd_px: f64,
+    },
     /// The observation is of a kind the law does not use.
     WrongObservation {
         /// The law that refused it.
@@ -229,6 +238,7 @@ impl Degeneracy {
             Degeneracy::NonPositiveW { .. } => "non_positive_w",
             Degeneracy::NonFinite { .. } => "non_finite",
             Degeneracy::BadInput { .. } => "bad_input",
+            Degeneracy::LowConfidence { .. } => "low_confidence",
             Degeneracy::WrongObservation { .. } => "wrong_observation",
         }
     }
@@ -258,6 +268,10 @@ impl fmt::Display for Degeneracy {
             }
             Degeneracy::NonFinite { what } => write!(f, "{what} is not finite"),
             Degeneracy::BadInput { reason } => write!(f, "bad input: {reason}"),
+            Degeneracy::LowConfidence { flow_sd_px } => write!(
+                f,
+                "low confidence: the flow's predicted standard deviation is {flow_sd_px:.3} px"
+            ),
             Degeneracy::WrongObservation { law } => {
                 write!(f, "the {law} law cannot use this kind of observation")
             }

@@ -342,6 +342,7 @@ fn estimator_config() -> impl Strategy<Value = EstimatorConfig> {
         8usize..=40,
         16usize..=5000,
         prop_oneof![Just(0.005), 1e-6..2.0f64],
+        prop_oneof![Just(0.05), 1e-6..10.0f64],
     )
         .prop_map(
             |(
@@ -354,6 +355,7 @@ fn estimator_config() -> impl Strategy<Value = EstimatorConfig> {
                 min_level_size,
                 scale_samples,
                 convergence_px,
+                max_flow_sd_px,
             )| RobustConfig {
                 levels,
                 iterations,
@@ -364,6 +366,7 @@ fn estimator_config() -> impl Strategy<Value = EstimatorConfig> {
                 min_level_size,
                 scale_samples,
                 convergence_px,
+                max_flow_sd_px,
             },
         );
     (
@@ -461,6 +464,9 @@ fn check_degeneracy(d: &Degeneracy, what: &str) -> Result<(), TestCaseError> {
         }
         Degeneracy::NonPositiveW { value } => {
             ensure!(!value.is_nan(), "{what}: NaN value in {d:?}")
+        }
+        Degeneracy::LowConfidence { flow_sd_px } => {
+            ensure!(flow_sd_px.is_finite(), "{what}: non-finite spread in {d:?}")
         }
         Degeneracy::NoTexture { .. } | Degeneracy::FoeAtInfinity | Degeneracy::NonFinite { .. } => {
         }
