@@ -10,7 +10,7 @@ use crate::observation::AffineParams;
 pub fn affine_foe(a: &AffineParams) -> Option<FocalPoint> {
     let p = a.0;
     let det = p[1] * p[5] - p[2] * p[4];
-    if !(det.abs() > 1e-15) {
+    if det.is_nan() || det.abs() <= 1e-15 {
         return None;
     }
     let x = (-p[0] * p[5] + p[2] * p[3]) / det;

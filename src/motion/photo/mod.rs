@@ -111,7 +111,7 @@ impl PlanarMotion {
         let (m11, m12) = (1.0 + a[1] - q.x * g1, a[2] - q.x * g2);
         let (m21, m22) = (a[4] - q.y * g1, 1.0 + a[5] - q.y * g2);
         let det = m11 * m22 - m12 * m21;
-        if !(det.abs() > 1e-12) {
+        if det.is_nan() || det.abs() <= 1e-12 {
             return None;
         }
         let (bx, by) = (q.x - a[0], q.y - a[3]);
