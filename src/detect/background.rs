@@ -418,6 +418,7 @@ mod tests {
             quadratic: None,
             pixels_used: 100,
             condition: Some(1.0),
+            covariance: None,
         };
         let far = Background::from_estimate(&est, Method::Robust, PanTilt::ZERO, 10.0);
         assert_eq!(far, Err(Degeneracy::FoeAtInfinity));

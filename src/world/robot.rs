@@ -21,7 +21,7 @@
 //! physics (static clutter, the box pulled by a cord) and the renderer; it is
 //! placed where the camera's optical axis meets the floor at the start.
 
-use crate::camera::{FocalPoint, Intrinsics, Pose};
+use crate::camera::{Intrinsics, Pose};
 use crate::detect::{
     metrics, region_labels, Background, DetectionConfig, DetectionMetrics, Detector, FoeSource,
     Region, Tracker,

@@ -13,6 +13,10 @@
 //! The four detection scenarios' JSON gained `detection.tracks` and each
 //! region's `divergence_std` in issue 13, part 2 (tracked regions); their
 //! CSV did not change.
+//!
+//! `DYNSERVO_BLESS=1 cargo test --test integration every_builtin` rewrites
+//! both goldens of every built-in from this tree (then review the diff: only
+//! the scenarios your change meant to move may differ).
 
 use crate::common::tmpdir;
 use dynservo::run::{run_scenario, RunOptions};
@@ -34,16 +38,50 @@ fn every_builtin_gives_its_golden_csv() {
         let loaded = dynservo::scenario::load(name).unwrap();
         let opts = RunOptions {
             csv: Some(d.join(format!("{name}.csv"))),
+            json: Some(d.join(format!("{name}.json"))),
             no_recording: true,
             ..RunOptions::default()
         };
         run_scenario(&loaded, &opts, |_| {}).unwrap_or_else(|e| panic!("{name}: {e}"));
         let got = std::fs::read(d.join(format!("{name}.csv"))).unwrap();
+        let summary = summary_value(&d.join(format!("{name}.json")));
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
+        if std::env::var_os("DYNSERVO_BLESS").is_some() {
+            // Only the goldens that differ are rewritten (the others keep
+            // their formatting).
+            if got != golden(name) {
+                std::fs::write(dir.join(format!("{name}.csv")), &got).unwrap();
+            }
+            if summary == summary_value(&dir.join(format!("{name}.json"))) {
+                continue;
+            }
+            std::fs::copy(
+                d.join(format!("{name}.json")),
+                dir.join(format!("{name}.json")),
+            )
+            .unwrap();
+            continue;
+        }
         assert!(
             got == golden(name),
             "{name}: CSV differs from tests/golden/{name}.csv"
         );
+        assert!(
+            summary == summary_value(&dir.join(format!("{name}.json"))),
+            "{name}: JSON summary differs from tests/golden/{name}.json"
+        );
     }
+}
+
+/// A run's JSON summary, less its recording path (absent with no recording).
+fn summary_value(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut v: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    if let Some(o) = v.as_object_mut() {
+        o.remove("recording");
+    }
+    v
 }
 
 #[test]
