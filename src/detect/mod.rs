@@ -189,7 +189,7 @@ impl Detector {
             moments: Vec::with_capacity(max_regions),
             regions: Vec::with_capacity(max_regions),
             labels: vec![0; cam.width * cam.height],
-            sum_it2: Vec::new(),
+            sum_it2: Vec::with_capacity(max_regions),
         })
     }
 

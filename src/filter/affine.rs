@@ -130,18 +130,7 @@ impl AffineFilter {
             return;
         }
         if self.cfg.kinematics {
-            // Classical Runge–Kutta for the state, the transition matrix
-            // from the Jacobian at the start of each sub-step.
-            let h = dt / SUBSTEPS as f64;
-            let mut phi = Cov::identity();
-            for _ in 0..SUBSTEPS {
-                let (k1, j) = rate(x, w);
-                let (k2, _) = rate(&(*x + k1 * (0.5 * h)), w);
-                let (k3, _) = rate(&(*x + k2 * (0.5 * h)), w);
-                let (k4, _) = rate(&(*x + k3 * h), w);
-                phi = (Cov::identity() + j * h) * phi;
-                *x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-            }
+            let phi = super::runge_kutta(x, dt, SUBSTEPS, |s| rate(s, w));
             *p = phi * *p * phi.transpose();
         }
         let [qt, ql] = self.cfg.process_noise;

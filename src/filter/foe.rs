@@ -70,17 +70,7 @@ impl FoeFilter {
             return;
         }
         if self.cfg.kinematics {
-            // Runge–Kutta for the state, Euler for the transition matrix.
-            let h = dt / SUBSTEPS as f64;
-            let mut phi = Matrix2::identity();
-            for _ in 0..SUBSTEPS {
-                let (k1, j) = rate(x, w);
-                let (k2, _) = rate(&(*x + k1 * (0.5 * h)), w);
-                let (k3, _) = rate(&(*x + k2 * (0.5 * h)), w);
-                let (k4, _) = rate(&(*x + k3 * h), w);
-                phi = (Matrix2::identity() + j * h) * phi;
-                *x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-            }
+            let phi = super::runge_kutta(x, dt, SUBSTEPS, |s| rate(s, w));
             *p = phi * *p * phi.transpose();
         }
         let q = self.cfg.foe_process_noise;

@@ -20,7 +20,11 @@
 //! ṡ1 = (B + s1) ν      ṡ4 = (s4 − A) ν      ṡ2 = ṡ6 = ν̇ = ν² − B s1 + A s4      ṡ3 = ṡ5 = 0
 //! ```
 //!
-//! (Euler sub-steps; the covariance through the Jacobian), plus a random
+//! (classical Runge–Kutta sub-steps; the covariance through the Jacobian),
+//! with a seventh state, the rotation gain `κ`: the images show
+//! `(1 + κ) Ω_obs`, not exactly the commanded rotation (the drive's
+//! tracking error; measured ≈ 0.035 on the AFMA6), so a measurement is
+//! `z = s + r(κ Ω_obs) + noise`; plus a random
 //! walk of density [`FilterConfig::process_noise`] for what the model
 //! leaves out (the change of `Z0` as the axis sweeps an inclined scene, the
 //! slopes `γ`).
@@ -58,6 +62,30 @@ pub use foe::{FoeFilter, FoeStep};
 
 use crate::motion::Estimate;
 use crate::observation::{AffineObservation, Degeneracy, Observation, PanTilt};
+use nalgebra::{SMatrix, SVector};
+
+/// Propagates `x` over `dt` in `n` classical Runge–Kutta sub-steps of
+/// `rate` (the state's time derivative and its Jacobian, the model of
+/// either filter) and returns the transition matrix for the covariance:
+/// the product of `I + J h` with `J` at the start of each sub-step.
+pub(crate) fn runge_kutta<const D: usize>(
+    x: &mut SVector<f64, D>,
+    dt: f64,
+    n: usize,
+    rate: impl Fn(&SVector<f64, D>) -> (SVector<f64, D>, SMatrix<f64, D, D>),
+) -> SMatrix<f64, D, D> {
+    let h = dt / n as f64;
+    let mut phi = SMatrix::<f64, D, D>::identity();
+    for _ in 0..n {
+        let (k1, j) = rate(x);
+        let (k2, _) = rate(&(*x + k1 * (0.5 * h)));
+        let (k3, _) = rate(&(*x + k2 * (0.5 * h)));
+        let (k4, _) = rate(&(*x + k3 * h));
+        phi = (SMatrix::<f64, D, D>::identity() + j * h) * phi;
+        *x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    phi
+}
 
 /// What a measurement did to a filter (typed: a gated measurement is
 /// recorded, never silently dropped).

@@ -339,7 +339,7 @@ impl RobustEstimator {
         let mut last: Result<AffineFit, Degeneracy> = Err(Degeneracy::NoTexture { pixels_used: 0 });
         let mut scale = f32::INFINITY;
         let mut final_state: Option<(Roi, [f64; 8])> = None;
-        let mut final_moments: Option<Moments> = None;
+        let mut final_level_solved = false;
         self.flow_sd_px = None;
         for level in (0..n_levels).rev() {
             let k = level_intrinsics(cam, level);
@@ -384,9 +384,7 @@ impl RobustEstimator {
                     };
                     match solved {
                         Ok(f) => {
-                            if level == 0 {
-                                final_moments = Some(mo);
-                            }
+                            final_level_solved = level == 0;
                             delta[..6].copy_from_slice(&f.params.0);
                             if let Some(q) = f.quadratic {
                                 delta[6..].copy_from_slice(&q);
@@ -436,8 +434,8 @@ impl RobustEstimator {
                 what: "robust affine parameters",
             });
         }
-        if let Some(mo) = final_moments {
-            let sd = flow_sd_px(&mo, cam, scale as f64, quad);
+        if final_level_solved {
+            let sd = flow_sd_px(&fit, cam, scale as f64);
             if !sd.is_finite() {
                 return Err(Degeneracy::NonFinite {
                     what: "flow standard deviation",
@@ -567,68 +565,42 @@ impl RobustEstimator {
 }
 
 /// The predicted standard deviation of the flow at the image corners of `k`
-/// (pixels), `max sqrt(J σ² N⁻¹ Jᵀ)` over the corners, for the moments `mo`
-/// and the residual scale `sigma` (gray levels); NaN when `N` is singular
-/// (the caller turns it into a typed outcome).
-fn flow_sd_px(mo: &Moments, k: &Intrinsics, sigma: f64, quad: bool) -> f64 {
+/// (pixels per frame), `max sqrt(J Σ Jᵀ)` over the corners, `Σ` the fit's
+/// covariance `σ̂² N⁻¹` of all its parameters (a1 … a6, and q1, q2 for the
+/// quadratic model; [`AffineFit::normal`], `scale` the residual scale in
+/// gray levels) and `J` the flow's Jacobian at the corner; NaN when `N` is
+/// not positive definite (the caller turns it into a typed outcome).
+fn flow_sd_px(fit: &AffineFit, k: &Intrinsics, scale: f64) -> f64 {
+    let ni = crate::motion::affine::normal_inverse(&fit.normal);
+    if ni[(0, 0)] <= 0.0 {
+        return f64::NAN;
+    }
+    let quad = f64::from(u8::from(fit.quadratic.is_some()));
     let (x0, x1, y0, y1) = k.focal_bounds();
-    let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)];
-    let var = |n_inv: &dyn Fn(&[f64], &[f64]) -> f64, ju: &[f64], jv: &[f64]| {
-        sigma * sigma * (n_inv(ju, ju) + n_inv(jv, jv))
-    };
     let mut worst = 0f64;
-    if quad {
-        let (n, _) = crate::motion::quadratic::normal_equations(mo, k);
-        let Some(ni) = n.try_inverse() else {
-            return f64::NAN;
-        };
-        let q = |a: &[f64], b: &[f64]| {
-            let (a, b) = (
-                nalgebra::SVector::<f64, 8>::from_column_slice(a),
-                nalgebra::SVector::<f64, 8>::from_column_slice(b),
-            );
-            (a.transpose() * ni * b)[0]
-        };
-        for (x, y) in corners {
-            let ju = [
-                k.fx,
-                k.fx * x,
-                k.fx * y,
-                0.0,
-                0.0,
-                0.0,
-                k.fx * x * x,
-                k.fx * x * y,
-            ];
-            let jv = [
-                0.0,
-                0.0,
-                0.0,
-                k.fy,
-                k.fy * x,
-                k.fy * y,
-                k.fy * x * y,
-                k.fy * y * y,
-            ];
-            worst = worst.max(var(&q, &ju, &jv));
-        }
-    } else {
-        let (n, _) = mo.normal_equations(k);
-        let Some(ni) = n.try_inverse() else {
-            return f64::NAN;
-        };
-        let q = |a: &[f64], b: &[f64]| {
-            let (a, b) = (
-                nalgebra::SVector::<f64, 6>::from_column_slice(a),
-                nalgebra::SVector::<f64, 6>::from_column_slice(b),
-            );
-            (a.transpose() * ni * b)[0]
-        };
-        for (x, y) in corners {
-            let ju = [k.fx, k.fx * x, k.fx * y, 0.0, 0.0, 0.0];
-            let jv = [0.0, 0.0, 0.0, k.fy, k.fy * x, k.fy * y];
-            worst = worst.max(var(&q, &ju, &jv));
-        }
+    for (x, y) in [(x0, y0), (x1, y0), (x0, y1), (x1, y1)] {
+        let ju = nalgebra::SVector::<f64, 8>::from([
+            k.fx,
+            k.fx * x,
+            k.fx * y,
+            0.0,
+            0.0,
+            0.0,
+            quad * k.fx * x * x,
+            quad * k.fx * x * y,
+        ]);
+        let jv = nalgebra::SVector::<f64, 8>::from([
+            0.0,
+            0.0,
+            0.0,
+            k.fy,
+            k.fy * x,
+            k.fy * y,
+            quad * k.fy * x * y,
+            quad * k.fy * y * y,
+        ]);
+        let var = scale * scale * ((ju.transpose() * ni * ju)[0] + (jv.transpose() * ni * jv)[0]);
+        worst = worst.max(var);
     }
     worst.sqrt()
 }

@@ -542,8 +542,8 @@ impl RobotExperiment {
     /// Puts the arm back at the run's start joint positions, at rest, for
     /// repeated trials and benchmarks without rebuilding the experiment
     /// (the renderer's textures, the estimator's buffers). The pulled box
-    /// and the clock are not reset; the drive figures and the joint-limit
-    /// stop are.
+    /// and the clock are not reset; the drive figures, the joint-limit
+    /// stop, the filter and the region tracks are.
     pub fn restart_arm(&mut self) -> Result<(), RobotError> {
         self.rotation = PanTilt::ZERO;
         self.limit_reached = None;
@@ -554,6 +554,10 @@ impl RobotExperiment {
         if let Some(f) = &mut self.filter {
             f.reset();
         }
+        if let Some(t) = &mut self.tracker {
+            t.reset();
+        }
+        self.pairs_detected = 0;
         self.arm.set_joint_positions(&self.q_start)
     }
 
