@@ -53,6 +53,15 @@ impl GrayImage {
         self.data.resize(width * height, 0.0);
     }
 
+    /// Sets the size to `width × height` without clearing the samples kept
+    /// from before (new ones are 0): for callers that then overwrite every
+    /// sample, which saves a pass over the buffer.
+    pub fn resize_for_overwrite(&mut self, width: usize, height: usize) {
+        self.width = width;
+        self.height = height;
+        self.data.resize(width * height, 0.0);
+    }
+
     /// The sample at column `i`, row `j`.
     #[inline]
     pub fn get(&self, i: usize, j: usize) -> f32 {

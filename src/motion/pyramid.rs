@@ -32,7 +32,8 @@ pub fn downsample_into(
 ) {
     smoother.smooth(src, smoothed);
     let (w, h) = (src.width / 2, src.height / 2);
-    out.reset(w, h);
+    // Every sample is written below.
+    out.resize_for_overwrite(w, h);
     let sw = src.width;
     for j in 0..h {
         let r0 = &smoothed.data[2 * j * sw..(2 * j + 1) * sw];
@@ -44,9 +45,12 @@ pub fn downsample_into(
     }
 }
 
-/// A pyramid of reused images; level 0 is a copy of the base image.
+/// A pyramid of reused images above a base image (level 0) that it does not
+/// copy: level `l ≥ 1` is stored, level 0 is the caller's base, passed again
+/// to [`Pyramid::level`].
 #[derive(Debug, Clone, Default)]
 pub struct Pyramid {
+    /// Levels 1, 2, … (index `l − 1`).
     levels: Vec<GrayImage>,
     used: usize,
     smoother: Smoother,
@@ -54,23 +58,17 @@ pub struct Pyramid {
 }
 
 impl Pyramid {
-    /// Builds `n_levels` levels (at least 1) from `base`, reusing buffers.
+    /// Builds `n_levels` levels (at least 1, level 0 being `base` itself)
+    /// from `base`, reusing buffers.
     pub fn build(&mut self, base: &GrayImage, n_levels: usize) {
         let n = n_levels.max(1);
-        while self.levels.len() < n {
+        while self.levels.len() < n - 1 {
             self.levels.push(GrayImage::default());
         }
-        let l0 = &mut self.levels[0];
-        l0.reset(base.width, base.height);
-        l0.data.copy_from_slice(&base.data);
         for l in 1..n {
-            let (lo, hi) = self.levels.split_at_mut(l);
-            downsample_into(
-                &lo[l - 1],
-                &mut self.smoother,
-                &mut self.smoothed,
-                &mut hi[0],
-            );
+            let (lo, hi) = self.levels.split_at_mut(l - 1);
+            let below = if l == 1 { base } else { &lo[l - 2] };
+            downsample_into(below, &mut self.smoother, &mut self.smoothed, &mut hi[0]);
         }
         self.used = n;
     }
@@ -81,9 +79,14 @@ impl Pyramid {
         self.used
     }
 
-    /// Level `l` (0 = full resolution).
-    pub fn level(&self, l: usize) -> &GrayImage {
-        &self.levels[l]
+    /// Level `l` (0 = full resolution: `base`, the image the pyramid was
+    /// last built from).
+    pub fn level<'a>(&'a self, base: &'a GrayImage, l: usize) -> &'a GrayImage {
+        if l == 0 {
+            base
+        } else {
+            &self.levels[l - 1]
+        }
     }
 }
 
@@ -102,7 +105,7 @@ mod tests {
         let mut p = Pyramid::default();
         p.build(&base, 3);
         assert_eq!(p.len(), 3);
-        let l2 = p.level(2);
+        let l2 = p.level(&base, 2);
         assert_eq!((l2.width, l2.height), (10, 6));
         // Away from the border a ramp in u is preserved with u_2 = u / 4.
         let v = l2.get(4, 3) as f64;

@@ -354,12 +354,12 @@ impl RobustEstimator {
             for _ in 0..iterations {
                 let (ta, tq) = split(&theta);
                 let dmax = if quad {
-                    warp_quadratic_into(self.pyr1.level(level), &k, &ta, tq, &mut self.warped)
+                    warp_quadratic_into(self.pyr1.level(s1, level), &k, &ta, tq, &mut self.warped)
                 } else {
-                    warp_affine_into(self.pyr1.level(level), &k, &ta, &mut self.warped)
+                    warp_affine_into(self.pyr1.level(s1, level), &k, &ta, &mut self.warped)
                 };
                 if !compute_derivatives(
-                    self.pyr0.level(level),
+                    self.pyr0.level(s0, level),
                     &self.warped,
                     cell,
                     &mut self.scratch,

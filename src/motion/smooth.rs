@@ -29,12 +29,15 @@ pub const KERNEL: [f32; 5] = [
 /// needed and reused. Images of any size ≥ 1×1 are accepted.
 pub fn smooth_into(src: &GrayImage, tmp: &mut Vec<f32>, out: &mut GrayImage) {
     let (w, h) = (src.width, src.height);
-    out.reset(w, h);
-    tmp.clear();
-    tmp.resize(w * h, 0.0);
     if w == 0 || h == 0 || src.data.len() != w * h {
+        out.reset(w, h);
+        tmp.clear();
+        tmp.resize(w * h, 0.0);
         return;
     }
+    // Both passes write every sample: no need to clear the buffers first.
+    out.resize_for_overwrite(w, h);
+    tmp.resize(w * h, 0.0);
     #[cfg(target_arch = "x86_64")]
     if crate::simd::avx2() {
         // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.

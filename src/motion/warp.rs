@@ -18,10 +18,12 @@ pub fn warp_affine_into(
     out: &mut GrayImage,
 ) -> f64 {
     let (w, h) = (src.width, src.height);
-    out.reset(w, h);
     if w == 0 || h == 0 || src.data.len() != w * h {
+        out.reset(w, h);
         return 0.0;
     }
+    // Every output sample is written below.
+    out.resize_for_overwrite(w, h);
     #[cfg(target_arch = "x86_64")]
     if crate::simd::avx2() {
         // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
@@ -89,10 +91,12 @@ pub fn warp_quadratic_into(
     out: &mut GrayImage,
 ) -> f64 {
     let (w, h) = (src.width, src.height);
-    out.reset(w, h);
     if w == 0 || h == 0 || src.data.len() != w * h {
+        out.reset(w, h);
         return 0.0;
     }
+    // Every output sample is written below.
+    out.resize_for_overwrite(w, h);
     #[cfg(target_arch = "x86_64")]
     if crate::simd::avx2() {
         // SAFETY: `simd::avx2()` is true only if the CPU supports AVX2.
