@@ -196,57 +196,6 @@ fn derivatives_impl(
     }
     for j in 0..dh {
         let row = |img, r: usize| row_of(img, w, j + r);
-        if n == 4 {
-            // The three loops below fused into one pass over the 4 + 4 rows:
-            // each element sees the same operations in the same order.
-            let (a0, b0, a1, b1) = (row(f0, 0), row(f1, 0), row(f0, 1), row(f1, 1));
-            let (a2, b2, a3, b3) = (row(f0, 2), row(f1, 2), row(f0, 3), row(f1, 3));
-            // Equal lengths, stated once, so that the indexing is unchecked.
-            let (a0, b0, a1, b1) = (&a0[..w], &b0[..w], &a1[..w], &b1[..w]);
-            let (a2, b2, a3, b3) = (&a2[..w], &b2[..w], &a3[..w], &b3[..w]);
-            let (vs, vd, hd) = (&mut vs[..w], &mut vd[..w], &mut hd[..w]);
-            for c in 0..w {
-                let (x0, y0, x1, y1) = (a0[c], b0[c], a1[c], b1[c]);
-                let (x2, y2, x3, y3) = (a2[c], b2[c], a3[c], b3[c]);
-                let mut s = x0 + y0;
-                let mut d = y0 - x0;
-                s += x1 + y1;
-                d += y1 - x1;
-                s += x2 + y2;
-                d += y2 - x2;
-                s += x3 + y3;
-                d += y3 - x3;
-                vs[c] = s;
-                vd[c] = d;
-                hd[c] = (x3 + y3) - (x0 + y0);
-            }
-            let o = j * dw..(j + 1) * dw;
-            let oix = &mut out.ix[o.clone()];
-            for ((o, a), b) in oix.iter_mut().zip(&vs[..dw]).zip(&vs[3..3 + dw]) {
-                *o = (b - a) * gs;
-            }
-            let oit = &mut out.it[o.clone()];
-            let taps = oit
-                .iter_mut()
-                .zip(&vd[..dw])
-                .zip(&vd[1..1 + dw])
-                .zip(&vd[2..2 + dw])
-                .zip(&vd[3..3 + dw]);
-            for ((((o, a), b), c), e) in taps {
-                *o = ((a + b) + (c + e)) * ts;
-            }
-            let oiy = &mut out.iy[o];
-            let taps = oiy
-                .iter_mut()
-                .zip(&hd[..dw])
-                .zip(&hd[1..1 + dw])
-                .zip(&hd[2..2 + dw])
-                .zip(&hd[3..3 + dw]);
-            for ((((o, a), b), c), e) in taps {
-                *o = ((a + b) + (c + e)) * gs;
-            }
-            continue;
-        }
         {
             let (a, b) = (row(f0, 0), row(f1, 0));
             for (((s, d), x), y) in vs.iter_mut().zip(vd.iter_mut()).zip(a).zip(b) {
