@@ -14,7 +14,9 @@ use crate::camera::Intrinsics;
 use crate::motion::io::decode_gray;
 use crate::motion::report::{check_frames, estimate_frames, EstimateReport};
 use crate::motion::{EstimatorConfig, Method};
-use crate::robot::{LinkVisuals, RobotError, RobotModel};
+use crate::robot::{
+    CameraTwist, Drive, LinkVisuals, RobotConfig, RobotError, RobotModel, RobotWorld, StepReport,
+};
 use crate::scenario::{self, InputError, LoadedScenario, ValidatedScenario};
 use rapier3d_urdf::urdf_rs;
 use std::path::{Path, PathBuf};
@@ -59,25 +61,48 @@ pub fn scenario(data: &[u8]) -> Option<Result<ValidatedScenario, InputError>> {
     Some(result)
 }
 
-/// What the URDF target produced: the model (or why not) and the visuals
-/// of every link of the parsed document, if it parsed at all.
+/// What the URDF target produced: the model (or why not), the physics
+/// step of its world when it has a usable start pose, and the visuals of
+/// every link of the parsed document, if it parsed at all.
 #[derive(Debug)]
 pub struct UrdfOutcome {
     /// [`RobotModel::parse`] with the camera link `camera`.
     pub model: Result<RobotModel, RobotError>,
+    /// When the model parsed and `start_pose(None)` is Ok: the report of
+    /// one step (zero twist) of its world ([`urdf_world_config`]), or why
+    /// the step was refused. The world itself always builds (see
+    /// [`urdf`]).
+    pub step: Option<Result<StepReport, RobotError>>,
     /// `link_visuals` of the document as urdf-rs read it (also when the
     /// model is refused), with its warnings.
     pub visuals: Option<(Vec<LinkVisuals>, Vec<String>)>,
 }
 
-/// Target `urdf`: bytes → UTF-8 → [`RobotModel::parse`] (no physics) with
-/// mesh paths resolved from the crate's `assets/`, plus the link visuals of
-/// any document urdf-rs reads; a model's forward kinematics and Jacobian at
-/// zero are evaluated too. `None` when the bytes are not UTF-8.
+/// The `[robot]` section the URDF target builds its worlds with: kinematic
+/// drive, no settling, everything else default (the camera link `camera`,
+/// the default start pose of the model).
+pub fn urdf_world_config() -> RobotConfig {
+    RobotConfig {
+        drive: Drive::Kinematic,
+        settle_time: 0.0,
+        ..RobotConfig::default()
+    }
+}
+
+/// Target `urdf`: bytes → UTF-8 → [`RobotModel::parse`] with mesh paths
+/// resolved from the crate's `assets/`, plus the link visuals of any
+/// document urdf-rs reads; a model's forward kinematics and Jacobian at
+/// zero are evaluated too. When the model's default start pose is usable
+/// (`start_pose(None)` is Ok), the whole path through rapier runs: the
+/// world is built ([`RobotWorld::from_model`] with [`urdf_world_config`])
+/// and stepped once with a zero twist. A model whose start pose is usable
+/// must give a world (a refusal there is a finding), and the camera pose
+/// after the step is finite. `None` when the bytes are not UTF-8.
 pub fn urdf(data: &[u8]) -> Option<UrdfOutcome> {
     let text = std::str::from_utf8(data).ok()?;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     let model = RobotModel::parse(text, "fuzz.urdf", &dir, "camera");
+    let mut step = None;
     match &model {
         Ok(m) => {
             assert_eq!(m.visuals.len(), m.robot.links.len());
@@ -85,7 +110,20 @@ pub fn urdf(data: &[u8]) -> Option<UrdfOutcome> {
             let _ = m.chain.forward(&q);
             let _ = m.chain.jacobian(&q);
             let _ = m.check_within_limits(&q);
-            let _ = m.start_pose(None);
+            if m.start_pose(None).is_ok() {
+                let cfg = urdf_world_config();
+                let mut world = match RobotWorld::from_model(&cfg, m.clone()) {
+                    Ok(w) => w,
+                    Err(e) => panic!("a model with a usable start pose gives no world: {e}"),
+                };
+                let r = world.step(CameraTwist::default(), cfg.physics_dt);
+                let p = world.camera_pose();
+                assert!(
+                    p.translation.is_finite() && p.rotation.is_finite(),
+                    "camera pose after a step: {p:?}"
+                );
+                step = Some(r);
+            }
         }
         Err(e) => assert!(!e.to_string().is_empty()),
     }
@@ -95,7 +133,11 @@ pub fn urdf(data: &[u8]) -> Option<UrdfOutcome> {
         assert_eq!(v.len(), robot.links.len());
         (v, warnings)
     });
-    Some(UrdfOutcome { model, visuals })
+    Some(UrdfOutcome {
+        model,
+        step,
+        visuals,
+    })
 }
 
 /// The input of the [`estimate`] target, split by [`split_estimate_input`].

@@ -25,7 +25,8 @@
 # and runs `--task` mode. Tested here: `--task` mode under a real HyperQueue
 # 0.27.0 server and worker (the PyPI package's LocalCluster; no `hq` binary
 # could be downloaded), N=3; the `hq submit`/`hq job wait` lines below were
-# checked against HQ's source but not run. See RECIPES.md.
+# checked against HQ's source but not run.
+# See docs/STUDIES.md, "Running a sweep on a cluster".
 set -euo pipefail
 
 DYNSERVO=${DYNSERVO:-dynservo}

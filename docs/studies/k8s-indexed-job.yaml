@@ -26,7 +26,8 @@
 # were schema-validated (kubernetes-validate --strict, Kubernetes 1.29-1.37;
 # backoffLimitPerIndex and podReplacementPolicy need 1.29+) and the two
 # marked commands below were run by docs/studies/simulate.sh k8s with
-# JOB_COMPLETION_INDEX=0..N-1 and SHARDS=N set as the Job sets them. See RECIPES.md.
+# JOB_COMPLETION_INDEX=0..N-1 and SHARDS=N set as the Job sets them.
+# See docs/STUDIES.md, "Running a sweep on a cluster".
 apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:

@@ -25,7 +25,8 @@
 #
 # Test without Slurm: docs/studies/simulate.sh slurm SWEEP N DIR runs this file
 # with the SLURM_* variables set by hand. Tested here on a real single-node
-# Slurm 22.05 cluster (Debian 12 slurm-wlm) with N=3; see RECIPES.md.
+# Slurm 22.05 cluster (Debian 12 slurm-wlm) with N=3; see docs/STUDIES.md,
+# "Running a sweep on a cluster".
 #
 #SBATCH --job-name=dynservo-sweep
 #SBATCH --array=0-7

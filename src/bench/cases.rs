@@ -227,14 +227,86 @@ fn detection_cases(out: &mut Vec<Case>) -> Result<(), String> {
     Ok(())
 }
 
-/// One closed-loop iteration of a robot scenario: the AFMA6 (target 1 ms)
-/// and the seven-joint Panda (target: at most 1.5× the AFMA6 row of the
-/// same run, issue 11; compared in docs/PERFORMANCE.md).
+/// The UR5 of the URDF corpus (`tests/fixtures/robots/corpus/ur5.urdf`:
+/// six revolute joints with the published UR5 kinematics, primitive
+/// geometry), embedded so that the bench runs from any directory.
+const UR5_URDF: &str = include_str!("../../tests/fixtures/robots/corpus/ur5.urdf");
+
+/// The starter scenario `dynservo robot` writes for that UR5 (`urdf`
+/// relative to the folder the bench writes both files into): Eq. 22,
+/// affine estimator, discrete control, 182×128, the camera 1.2 m above the
+/// floor looking 70° down, the arm on a 0.5 m pedestal.
+const UR5_SCENARIO: &str = r#"[scenario]
+name = "robot-ur5-vel22-discrete"
+description = "Robot (§6.2.2) on the 6-joint arm `ur5` standing on a 0.5 m pedestal (bench)."
+world = "robot"
+seed = 1
+
+[law]
+name = "vel22"
+lambda = 1.0
+
+[control]
+mode = "discrete"
+iterations = 80
+converged_deg = 0.5
+converged_iterations = 5
+stop_when_converged = true
+
+[camera]
+width = 182
+height = 128
+fov_deg = 35.0
+
+[robot]
+urdf = "ur5.urdf"
+camera_link = "camera"
+base_xyz = [0.0, 0.0, 0.5]
+drive = "motor"
+
+[robot.start]
+camera_position = [-0.3, 0.0, 1.2]
+look_down_deg = 70.0
+heading_deg = 180.0
+roll_deg = 0.0
+
+[robot_loop]
+speed = 0.05
+offset_deg = [20.0, 20.0]
+frame_interval = 0.1
+control_period = 0.1
+
+[estimator]
+method = "affine"
+
+[scene.moving_box]
+enabled = false
+"#;
+
+/// Writes [`UR5_URDF`] and [`UR5_SCENARIO`] into a folder of this process
+/// under the temporary directory; returns the scenario's path.
+fn ur5_scenario() -> Result<String, String> {
+    let dir = std::env::temp_dir().join(format!("dynservo-bench-ur5-{}", std::process::id()));
+    setup("UR5 folder", std::fs::create_dir_all(&dir))?;
+    setup("UR5 URDF", std::fs::write(dir.join("ur5.urdf"), UR5_URDF))?;
+    let path = dir.join("robot-ur5-vel22-discrete.toml");
+    setup("UR5 scenario", std::fs::write(&path, UR5_SCENARIO))?;
+    path.to_str()
+        .map(str::to_string)
+        .ok_or_else(|| "UR5 scenario: the temporary path is not UTF-8".to_string())
+}
+
+/// One closed-loop iteration of a robot scenario: the AFMA6 (target 1 ms),
+/// a six-joint articulated arm (the corpus UR5, [`UR5_SCENARIO`]) and the
+/// seven-joint Panda (target: at most 1.5× the AFMA6 row of the same run,
+/// issue 11; compared in docs/PERFORMANCE.md).
 /// The AFMA6 also at 320×240, the image size of ViSP's dense
 /// visual-servoing example (issue 12).
 fn robot_cases(out: &mut Vec<Case>) -> Result<(), String> {
+    let ur5 = ur5_scenario()?;
     for (scenario, label, target, size) in [
         ("robot-vel22-discrete", "AFMA6", Some(1.0), None),
+        (ur5.as_str(), "UR5 (6-joint articulated)", None, None),
         ("robot-vel22-discrete", "AFMA6", None, Some((320, 240))),
         ("robot-panda-vel22-discrete", "Panda", None, None),
     ] {

@@ -54,7 +54,8 @@ pub enum Command {
         /// PNG file to write.
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
-        /// Iteration whose first image is rendered (0: the start pose).
+        /// Iteration whose first image is rendered (0: the start pose; at
+        /// most the scenario's `control.iterations` − 1).
         #[arg(long, default_value_t = 0)]
         frame: u32,
     },
@@ -88,7 +89,7 @@ pub enum Command {
     /// joins the shards. A killed sweep is completed with `--resume`.
     /// Exit status 2 on a bad sweep file or output directory.
     Sweep(SweepArgs),
-    /// Export the real-photograph test set (issue 13): bundled photographs
+    /// Export the real-photograph test set: bundled photographs
     /// warped by known affine and homography motions, at 182×128 and
     /// 320×240, as PNG pairs plus `truth.json`; prints the robust
     /// estimator's accuracy on each pair.
@@ -98,6 +99,31 @@ pub enum Command {
         /// Directory to write (created if missing).
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+    },
+    /// List what a URDF offers the workbench: its chains, actuated, fixed
+    /// and held joints, the candidate camera links; with `--scenario-out`,
+    /// write a starter robot scenario for the arm.
+    ///
+    /// Exit status 2 with a message naming the file (and line and column)
+    /// on a URDF that cannot be read or is broken, on an unusable camera
+    /// link, and on a scenario path that cannot be written.
+    Robot(RobotArgs),
+    /// Check or rewrite the generated tables of README.md and docs/*.md
+    /// (built-in scenarios, sweeps and their results, from the built-ins
+    /// and the golden runs under tests/golden).
+    ///
+    /// Run it at the repository's root. `--check` exits with status 1 and a
+    /// diff when a table is stale; `--write` rewrites the stale ones.
+    Docs {
+        /// Fail with a diff when a generated table is stale.
+        #[arg(long, conflicts_with = "write", required_unless_present = "write")]
+        check: bool,
+        /// Rewrite the stale generated tables.
+        #[arg(long)]
+        write: bool,
+        /// The repository's root.
+        #[arg(long, value_name = "DIR", default_value = ".")]
+        root: PathBuf,
     },
     /// Time every stage of the pipeline and print a table.
     Bench {
@@ -133,6 +159,25 @@ pub struct EstimateArgs {
     /// least squares, or by robust multiresolution estimation.
     #[arg(long, value_enum, default_value_t = Method::Affine)]
     pub method: Method,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `dynservo robot`.
+#[derive(Debug, clap::Args)]
+pub struct RobotArgs {
+    /// The URDF file.
+    pub urdf: PathBuf,
+    /// The link that carries the camera (default: the leaf of the longest
+    /// chain with at least 6 actuated joints and no gripper joint,
+    /// preferring names with `camera`, `tool0`, `flange`, `ee`, `hand`).
+    #[arg(long, value_name = "LINK")]
+    pub camera_link: Option<String>,
+    /// Write a starter robot scenario for the arm (Eq. 22, affine
+    /// estimator, discrete control, a reachable `[robot.start]`).
+    #[arg(long, value_name = "FILE.toml")]
+    pub scenario_out: Option<PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -174,7 +219,7 @@ pub struct SweepArgs {
     /// List the built-in sweeps.
     #[arg(long)]
     pub list: bool,
-    /// Worker threads (default: every core).
+    /// Worker threads, 1 … 1024 (default: every core).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Run only shard K of N (1-based): cases with index mod N = K − 1.

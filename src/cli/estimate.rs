@@ -48,7 +48,9 @@ pub fn estimate(a: &EstimateArgs) -> Result<(), RunError> {
 }
 
 /// Runs `dynservo render`: the first image of iteration `frame` of a robot
-/// scenario, computed by the same loop as `run` (without recording).
+/// scenario, computed by the same loop as `run` (without recording). A
+/// `frame` the run does not reach (`control.iterations` or more) and an
+/// output that cannot be written are bad input, refused before any tick.
 pub fn render(scenario_name: &str, out: &Path, frame: u32) -> Result<(), RunError> {
     let loaded = scenario::load(scenario_name)?;
     let sc = &loaded.scenario;
@@ -58,7 +60,18 @@ pub fn render(scenario_name: &str, out: &Path, frame: u32) -> Result<(), RunErro
             "field `scenario.world`: `render` needs a robot-world scenario (it has a scene)",
         ));
     }
+    let iterations = sc.control.iterations;
+    if frame >= iterations {
+        return Err(input(
+            "--frame",
+            format!(
+                "iteration {frame} is past the run's last, {} (`control.iterations` = {iterations})",
+                iterations - 1
+            ),
+        ));
+    }
     let (v, world) = crate::run::prepare(loaded.clone())?;
+    crate::run::check_output(out, "PNG", false)?;
     let crate::run::BuiltWorld::Robot(mut exp) = world else {
         return Err(input(
             &loaded.source,

@@ -4,11 +4,13 @@
 //! arguments), 1 on a run that could not complete.
 
 mod args;
+pub mod docs;
 mod estimate;
 mod photos;
+mod robot;
 mod sweep;
 
-pub use args::{Cli, Command, EstimateArgs, RunArgs, SweepAction, SweepArgs};
+pub use args::{Cli, Command, EstimateArgs, RobotArgs, RunArgs, SweepAction, SweepArgs};
 
 use crate::run::{run_scenario, RunError, RunOptions};
 use crate::scenario::{self, builtin, InputError};
@@ -65,6 +67,14 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
         Command::Show { scenario } => {
             let loaded = scenario::load(&scenario)?;
             print!("{}", loaded.scenario.to_toml());
+            if loaded.scenario.robot.start.is_some()
+                && loaded.scenario.scenario.world == scenario::WorldKind::Robot
+            {
+                let v = scenario::validate(loaded)?;
+                if let Some((model, q)) = v.robot() {
+                    print!("{}", solved_start_comment(model, q));
+                }
+            }
             Ok(())
         }
         Command::Estimate(a) => estimate::estimate(&a),
@@ -88,6 +98,8 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
         }
         Command::Sweep(a) => sweep::sweep(&a),
         Command::Photos { out } => photos::photos(&out),
+        Command::Robot(a) => robot::robot(&a),
+        Command::Docs { check, root, .. } => docs::docs(check, &root),
         Command::Bench { quick } => {
             crate::bench::print_table(quick).map_err(|e| RunError::Failed(format!("bench: {e}")))
         }
@@ -122,4 +134,27 @@ fn run(a: &RunArgs) -> Result<(), RunError> {
     }
     println!("{}", summary.one_line());
     Ok(())
+}
+
+/// The start pose solved from `[robot.start]`, as TOML comments that
+/// `dynservo show` prints after the scenario: the `q_start` line to paste
+/// instead of the section, the joints it drives and how close the camera
+/// comes to the asked pose.
+fn solved_start_comment(model: &crate::robot::RobotModel, q: &[f64]) -> String {
+    let values: Vec<String> = q.iter().map(|v| format!("{v:.6}")).collect();
+    let mut out = String::from("\n# [robot.start] solved by inverse kinematics:\n");
+    out += &format!("# q_start = [{}]\n", values.join(", "));
+    out += &format!("# joints: {}\n", model.chain.actuated_names().join(", "));
+    let p = model.chain.forward(q);
+    let s = crate::robot::CameraStart::from_pose(&p);
+    out += &format!(
+        "# camera at [{:.4}, {:.4}, {:.4}] m, {:.3}° down, heading {:.3}°, roll {:.3}°\n",
+        s.camera_position[0],
+        s.camera_position[1],
+        s.camera_position[2],
+        s.look_down_deg,
+        s.heading_deg,
+        s.roll_deg
+    );
+    out
 }

@@ -6,8 +6,10 @@ use crate::run::RunError;
 use crate::scenario::InputError;
 use std::path::Path;
 
-/// Runs `dynservo photos --out DIR`.
+/// Runs `dynservo photos --out DIR`. A directory that cannot be created or
+/// written is bad input, refused before the set is made.
 pub fn photos(out: &Path) -> Result<(), RunError> {
+    crate::run::check_output(&out.join("truth.json"), "the photo test set", true)?;
     let sets = [(182, 128), (320, 240)]
         .iter()
         .map(|&(w, h)| photo_test_set(w, h))

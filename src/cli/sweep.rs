@@ -7,6 +7,10 @@ use crate::scenario::InputError;
 use crate::study::{self, outputs, store, Plan, SweepOptions};
 use std::path::{Path, PathBuf};
 
+/// Most worker threads `--jobs` may ask for: each holds a robot experiment
+/// (images, textures, physics), so an unbounded count is unbounded memory.
+pub const MAX_JOBS: usize = 1024;
+
 /// Whether `name` is a built-in sweep or a file holding a `[sweep]` table.
 pub fn is_sweep(name: &str) -> bool {
     study::builtin::get(name).is_some()
@@ -130,8 +134,11 @@ pub fn sweep(a: &SweepArgs) -> Result<(), RunError> {
         .transpose()?
         .unwrap_or((1, 1));
     let jobs = match a.jobs {
-        Some(0) => {
-            return Err(RunError::Input(InputError::plain("--jobs", "must be ≥ 1")));
+        Some(j) if !(1..=MAX_JOBS).contains(&j) => {
+            return Err(RunError::Input(InputError::plain(
+                "--jobs",
+                format!("must be between 1 and {MAX_JOBS} (got {j})"),
+            )));
         }
         Some(j) => j,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -188,11 +195,27 @@ pub fn sweep(a: &SweepArgs) -> Result<(), RunError> {
     Ok(())
 }
 
+/// Checks that every file `merge` or `report` writes into `dir` can be
+/// written (bad input otherwise, before any work).
+fn check_outputs(dir: &Path, results: bool) -> Result<(), RunError> {
+    let files = [
+        ("results.parquet", "the merged results"),
+        ("summary.json", "the summary"),
+        ("report.png", "the report"),
+        ("comparison.rrd", "the comparison recording"),
+    ];
+    for (f, what) in files.iter().skip(usize::from(!results)) {
+        crate::run::check_output(&dir.join(f), what, false)?;
+    }
+    Ok(())
+}
+
 fn merge(dir: &Path) -> Result<(), RunError> {
     let src = dir.display().to_string();
     if !dir.is_dir() {
         return Err(RunError::Input(InputError::plain(&src, "not a directory")));
     }
+    check_outputs(dir, true)?;
     let found =
         store::collect(dir, None, None).map_err(|e| RunError::Input(InputError::plain(&src, e)))?;
     let Some(meta) = found.meta.clone() else {
@@ -258,6 +281,7 @@ fn report(dir: &Path) -> Result<(), RunError> {
     let path = dir.join("results.parquet");
     let (meta, rows) = study::parquet::read(&path)
         .map_err(|e| RunError::Input(InputError::plain(path.display().to_string(), e)))?;
+    check_outputs(dir, false)?;
     outputs::write_all(dir, &meta, &rows).map_err(RunError::Failed)?;
     print_groups(&meta, &rows);
     outputs_line(dir);

@@ -40,9 +40,11 @@ pub struct PlotSummary {
 }
 
 /// Reads `input` (`.csv` or `.rrd`), lays out `figure` and writes it to
-/// `out` as PNG. The title is `title`, or the input's file stem. An input
-/// that cannot be read or lacks the series is `RunError::Input` (exit
-/// status 2, no file written); a figure that cannot be drawn or written is
+/// `out` as PNG (creating its folder). The title is `title`, or the input's
+/// file stem. An input that cannot be read or lacks the series, and an
+/// output path that cannot be written, are `RunError::Input` (exit status
+/// 2, naming the path; the output is checked before the figure is drawn,
+/// and no file is written); a figure that cannot be drawn is
 /// `RunError::Failed`.
 pub fn plot_file(
     input: &Path,
@@ -56,6 +58,7 @@ pub fn plot_file(
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let panels = figure.panels(&table)?;
+    crate::run::check_output(out, "figure", true)?;
     let canvas = Canvas::default();
     let png = render_png(
         &panels,
@@ -63,11 +66,16 @@ pub fn plot_file(
         canvas,
     )
     .map_err(RunError::Failed)?;
+    let unwritable = |p: &Path, e: std::io::Error| {
+        RunError::Input(crate::scenario::InputError::plain(
+            p.display().to_string(),
+            format!("cannot write figure: {e}"),
+        ))
+    };
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| RunError::Failed(format!("{}: {e}", dir.display())))?;
+        std::fs::create_dir_all(dir).map_err(|e| unwritable(dir, e))?;
     }
-    std::fs::write(out, png).map_err(|e| RunError::Failed(format!("{}: {e}", out.display())))?;
+    std::fs::write(out, png).map_err(|e| unwritable(out, e))?;
     Ok(PlotSummary {
         out: out.display().to_string(),
         size: (canvas.width, canvas.height),

@@ -322,7 +322,7 @@ pub fn blueprint(spec: &LayoutSpec, data: &LayoutData) -> (Blueprint, Properties
         if spec.filter {
             let f = Grid::new(filter_views().iter().map(|v| v.view_with(data, &mut props)))
                 .with_grid_columns(3)
-                .with_name("Filter (issue 13): raw vs filtered, innovation");
+                .with_name("Filter: raw vs filtered, innovation");
             tabs.push(f.into());
         }
         tabs.push(four.into());

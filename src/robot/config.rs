@@ -67,6 +67,13 @@ pub struct RobotConfig {
     /// horizontal along +x), or the middle of each joint's range for a file.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub q_start: Option<Vec<f64>>,
+    /// `[robot.start]`: the optical frame's start pose (position, look-down
+    /// angle, heading, roll), solved for joint positions by inverse
+    /// kinematics at validation ([`super::ik::solve_start`]). Exactly one of
+    /// `q_start` and `start` may be given; with neither, the robot's
+    /// default start is used.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<super::ik::CameraStart>,
     /// Positions at which joints **off** the camera chain (grippers,
     /// fingers) are held, by joint name; unnamed ones are held at 0.
     pub hold: BTreeMap<String, f64>,
@@ -133,6 +140,14 @@ pub struct RobotConfig {
     /// 2 for an articulated one, whose coupled joints need a second pass.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub solver_iterations: Option<usize>,
+    /// Rotor inertia added to every actuated joint, as a fraction of the
+    /// joint's own inertia `M_kk` in the joint-space mass matrix at the
+    /// start pose (MuJoCo's `armature`). Default: derived from the arm's
+    /// structure, 0.3 for an articulated arm (its joints' inertias couple,
+    /// and rapier's per-joint motors then let the camera drift off the
+    /// commanded twist), 0 for a Cartesian one. 0 … 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub armature_ratio: Option<f64>,
     /// Whether the arm's links get their URDF collision shapes (default
     /// false: nothing in the experiment touches the arm, the camera's height
     /// above the floor is watched instead, and contacts cost ~25 % per step).
@@ -145,6 +160,7 @@ impl Default for RobotConfig {
             urdf: BUILTIN_AFMA6.to_string(),
             camera_link: "camera".to_string(),
             q_start: None,
+            start: None,
             hold: BTreeMap::new(),
             base_xyz: [0.0; 3],
             base_rpy_deg: [0.0; 3],
@@ -161,6 +177,7 @@ impl Default for RobotConfig {
             settle_time: 0.5,
             floor_friction: 0.8,
             solver_iterations: None,
+            armature_ratio: None,
             arm_collisions: false,
         }
     }
@@ -192,6 +209,15 @@ impl RobotConfig {
         for (i, q) in self.q_start.iter().flatten().enumerate() {
             finite(&format!("q_start[{i}]"), *q)?;
         }
+        if let Some(start) = &self.start {
+            start.validate().map_err(|e| e.in_section("start"))?;
+            if self.q_start.is_some() {
+                return Err(FieldError::new(
+                    "start",
+                    "give either q_start (joint positions) or [robot.start] (the camera's pose), not both",
+                ));
+            }
+        }
         for (name, v) in &self.hold {
             finite(&format!("hold.{name}"), *v)?;
         }
@@ -203,10 +229,16 @@ impl RobotConfig {
         }
         self.camera_mount.validate()?;
         positive("physics_dt", self.physics_dt)?;
-        if self.physics_dt > 0.05 {
+        // Below 10⁻⁴ s the settle alone (`settle_time / physics_dt` steps)
+        // and every period's sub-steps grow without bound.
+        let min_dt = crate::scenario::budget::MIN_TIME_STEP;
+        if !(min_dt..=0.05).contains(&self.physics_dt) {
             return Err(FieldError::new(
                 "physics_dt",
-                format!("must be at most 0.05 s (got {})", self.physics_dt),
+                format!(
+                    "must be between {min_dt} s and 0.05 s (got {:?})",
+                    self.physics_dt
+                ),
             ));
         }
         if let Some(kp) = self.motor_kp {
@@ -236,6 +268,15 @@ impl RobotConfig {
             .is_some_and(|n| !(1..=32).contains(&n))
         {
             return Err(FieldError::new("solver_iterations", "must be in 1..=32"));
+        }
+        if let Some(r) = self.armature_ratio {
+            finite("armature_ratio", r)?;
+            if !(0.0..=2.0).contains(&r) {
+                return Err(FieldError::new(
+                    "armature_ratio",
+                    format!("must be in [0, 2] (got {r})"),
+                ));
+            }
         }
         finite("floor_friction", self.floor_friction)?;
         if self.floor_friction < 0.0 {
@@ -304,5 +345,22 @@ mod tests {
             toml::from_str("hold = { finger = 0.02 }\nbase_xyz = [1, 2, 3]").unwrap();
         assert_eq!(c.hold["finger"], 0.02);
         assert_eq!(c.base_pose().translation.to_array(), [1.0, 2.0, 3.0]);
+    }
+
+    #[test]
+    fn physics_dt_is_bounded_below_and_above() {
+        let with = |dt: f64| RobotConfig {
+            physics_dt: dt,
+            ..Default::default()
+        };
+        for dt in [1e-308, 5e-324, 9.99e-5, 0.0501, f64::INFINITY, f64::NAN] {
+            let e = with(dt).validate().unwrap_err();
+            assert_eq!(e.field, "physics_dt", "{dt}: {e}");
+        }
+        let e = with(1e-308).validate().unwrap_err();
+        assert!(e.message.contains("between 0.0001 s and 0.05 s"), "{e}");
+        for dt in [1e-4, 1e-3, 1.0 / 120.0, 0.05] {
+            with(dt).validate().unwrap_or_else(|e| panic!("{dt}: {e}"));
+        }
     }
 }

@@ -101,6 +101,18 @@ pub enum RobotError {
     },
     /// A command given to the world is not usable (non-finite twist, bad duration).
     BadCommand(String),
+    /// No joint positions inside the limits put the camera at the
+    /// `[robot.start]` pose.
+    Unreachable {
+        /// The pose asked for.
+        asked: super::ik::CameraStart,
+        /// The closest pose found.
+        closest: super::ik::CameraStart,
+        /// Its position error, mm.
+        position_error_mm: f64,
+        /// Its orientation error, degrees.
+        angle_error_deg: f64,
+    },
 }
 
 impl RobotError {
@@ -117,6 +129,7 @@ impl RobotError {
             RobotError::StartLength { .. } | RobotError::SingularStart { .. } => {
                 Some(FieldError::new("q_start", self.to_string()))
             }
+            RobotError::Unreachable { .. } => Some(FieldError::new("start", self.to_string())),
             RobotError::Hold { joint, .. } => {
                 Some(FieldError::new(format!("hold.{joint}"), self.to_string()))
             }
@@ -169,6 +182,22 @@ impl fmt::Display for RobotError {
                 "q_start[{index}] = {value} is outside the limits [{lower}, {upper}] of joint `{joint}`"
             ),
             RobotError::BadCommand(m) => write!(f, "bad robot command: {m}"),
+            RobotError::Unreachable { asked, closest, position_error_mm, angle_error_deg } => {
+                let p = |s: &super::ik::CameraStart| {
+                    format!(
+                        "camera_position = [{:.4}, {:.4}, {:.4}], look_down_deg = {:.2}, heading_deg = {:.2}, roll_deg = {:.2}",
+                        s.camera_position[0], s.camera_position[1], s.camera_position[2],
+                        s.look_down_deg, s.heading_deg, s.roll_deg
+                    )
+                };
+                write!(
+                    f,
+                    "the arm cannot put the camera at {} inside its joint limits; the closest pose found is {} \
+                     ({position_error_mm:.1} mm and {angle_error_deg:.2}° away)",
+                    p(asked),
+                    p(closest)
+                )
+            }
         }
     }
 }

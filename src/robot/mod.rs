@@ -14,6 +14,8 @@
 //!   without ROS.
 //! - `visual_mesh`: those visuals as solid triangle meshes ([`VisualMesh`]):
 //!   primitives tessellated, STL/COLLADA/OBJ files read.
+//! - `ik`: the start pose from the camera (`[robot.start]`, [`CameraStart`]),
+//!   solved by damped least squares from deterministic seeds.
 //! - `dls`: damped least-squares inverse of the camera Jacobian, the
 //!   null-space joint-limit avoidance (N > 6) and the joint-limit scaling.
 //! - `world`: [`RobotWorld`], the rapier world (arm, floor, gravity) driven by
@@ -30,6 +32,8 @@ pub(crate) mod chain;
 pub(crate) mod config;
 pub(crate) mod dls;
 pub(crate) mod error;
+pub(crate) mod ik;
+pub(crate) mod inertia;
 pub(crate) mod model;
 pub(crate) mod props;
 pub(crate) mod visual_mesh;
@@ -41,6 +45,7 @@ pub use chain::{pose_from_xyz_rpy, Chain, ChainJoint, JointKind};
 pub use config::{CameraMount, Drive, RobotConfig};
 pub use dls::{damped_inverse, limit_avoidance, DampedInverse};
 pub use error::RobotError;
+pub use ik::{solve_start, CameraStart, StartSolution};
 pub use model::{HeldJoint, RobotModel};
 pub use visual_mesh::VisualMesh;
 pub use visuals::{LinkVisuals, VisualGeom, VisualShape};

@@ -4,7 +4,12 @@
 //! path from the root to the camera link, a chain that can steer the camera.
 //! The result, [`RobotModel`], holds the parsed robot, its f64 [`Chain`]
 //! (with the base pose and the camera mount), the joints off the chain that
-//! are held still, and the visuals. Works for any serial arm.
+//! are held still, and the visuals. Works for any serial arm: fixed joints
+//! anywhere on the chain (a `world` link first, flanges between moving
+//! joints, `tool0` and camera links last) are folded into their parents for
+//! the physics, moving links without mass get [`default_inertial`] (with a
+//! warning), and `mimic` joints off the chain are held like every other
+//! joint off it (at 0 or `[robot] hold`), not made to follow their leader.
 
 use super::chain::{pose_from_xyz_rpy, set_urdf_origin, Chain, ChainJoint, JointKind};
 use super::config::RobotConfig;
@@ -217,6 +222,8 @@ impl RobotModel {
             }
         }
 
+        check_numbers(&robot).map_err(structure)?;
+
         // The camera link and the path root → camera.
         let Some(&camera_link) = link_index.get(camera) else {
             return Err(RobotError::NoCameraLink {
@@ -332,6 +339,7 @@ impl RobotModel {
             })
             .collect();
         let mut warnings = Vec::new();
+        massless_warnings(&robot, &path, &mut warnings);
         let visuals = link_visuals(&robot, urdf_dir, &mut warnings);
         Ok(Self {
             robot,
@@ -455,6 +463,34 @@ impl RobotModel {
             let merged = merge_inertial(&out.links[h].inertial, &child.inertial, &off);
             out.links[h].inertial = merged;
         }
+        // A moving joint whose parent link was folded hangs from that
+        // link's host instead, at the fold's offset composed with its own
+        // origin (a `world` link and fixed `world_joint` before the first
+        // moving joint, a flange between two moving joints).
+        for j in out.joints.iter_mut() {
+            if j.joint_type == urdf_rs::JointType::Fixed {
+                continue;
+            }
+            let Some(&p) = index.get(j.parent.link.as_str()) else {
+                continue;
+            };
+            let (h, off) = host[p];
+            if h != p {
+                let origin = pose_from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+                let moved = super::chain::pose_mul(&off, &origin);
+                set_urdf_origin(&mut j.origin, &moved);
+                j.parent.link = robot.links[h].name.clone();
+            }
+        }
+        // A link that carries a degree of freedom but no mass (no
+        // `<inertial>`, or mass 0, even with its folded children) gets the
+        // documented default, so that the multibody's mass matrix stays
+        // invertible.
+        for (i, l) in out.links.iter_mut().enumerate() {
+            if host[i].0 == i && i != self.root_link && (l.inertial.mass.value <= 0.0 || l.inertial.mass.value.is_nan()) {
+                l.inertial = default_inertial();
+            }
+        }
         let keep: Vec<bool> = (0..n).map(|i| host[i].0 == i).collect();
         out.links = out
             .links
@@ -518,6 +554,28 @@ impl RobotModel {
         Ok(q)
     }
 
+    /// The start pose of `cfg`: solved from `[robot.start]` by inverse
+    /// kinematics ([`super::ik::solve_start`], on this model's chain as
+    /// placed), else `q_start`, else the default; checked as
+    /// [`Self::start_pose`] checks it.
+    pub fn start_for(&self, cfg: &RobotConfig) -> Result<Vec<f64>, RobotError> {
+        let Some(start) = &cfg.start else {
+            return self.start_pose(cfg.q_start.as_deref());
+        };
+        match super::ik::solve_start(&self.chain, &self.default_q_start, &start.pose()) {
+            Ok(s) => self.start_pose(Some(&s.q)),
+            Err(closest) => {
+                let reached = self.chain.forward(&closest.q);
+                Err(RobotError::Unreachable {
+                    asked: *start,
+                    closest: super::ik::CameraStart::from_pose(&reached),
+                    position_error_mm: closest.position_error_m * 1e3,
+                    angle_error_deg: closest.angle_error_rad.to_degrees(),
+                })
+            }
+        }
+    }
+
     /// Checks that `q` has one entry per chain joint and is inside the joint
     /// limits, naming the first joint that is not.
     pub fn check_within_limits(&self, q: &[f64]) -> Result<(), RobotError> {
@@ -539,6 +597,169 @@ impl RobotModel {
             }
         }
         Ok(())
+    }
+}
+
+/// Checks every number the physics and the chain read: joint origins, axes
+/// and limits, link inertials (mass ≥ 0, finite inertia), visual and
+/// collision origins, geometry sizes and mesh scales. A message names the
+/// joint or link and the element.
+fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), String> {
+    let finite3 = |v: &[f64; 3]| v.iter().all(|x| x.is_finite());
+    let origin_ok = |o: &urdf_rs::Pose| finite3(&o.xyz.0) && finite3(&o.rpy.0);
+    for j in &robot.joints {
+        if !origin_ok(&j.origin) {
+            return Err(format!(
+                "joint `{}` has an <origin> that is not finite numbers",
+                j.name
+            ));
+        }
+        if j.joint_type == urdf_rs::JointType::Fixed {
+            continue;
+        }
+        let a = DVec3::from_array(j.axis.xyz.0);
+        if !(a.is_finite() && a.length() > 1e-9) {
+            return Err(format!("joint `{}` has a zero or invalid <axis>", j.name));
+        }
+        let (lo, hi) = joint_range(j);
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(format!(
+                "joint `{}` has limits lower = {lo} > upper = {hi} (or not numbers)",
+                j.name
+            ));
+        }
+        if !(j.limit.effort.is_finite() && j.limit.velocity.is_finite()) {
+            return Err(format!(
+                "joint `{}` has a <limit> effort or velocity that is not a finite number",
+                j.name
+            ));
+        }
+    }
+    for l in &robot.links {
+        let m = l.inertial.mass.value;
+        if !(m.is_finite() && m >= 0.0) {
+            return Err(format!(
+                "link `{}` has mass {m}: it must be a finite number >= 0",
+                l.name
+            ));
+        }
+        let i = &l.inertial.inertia;
+        if ![i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz]
+            .iter()
+            .all(|x| x.is_finite())
+            || !origin_ok(&l.inertial.origin)
+        {
+            return Err(format!(
+                "link `{}` has an <inertial> with numbers that are not finite",
+                l.name
+            ));
+        }
+        let geoms = l
+            .visual
+            .iter()
+            .map(|v| ("visual", &v.origin, &v.geometry))
+            .chain(l.collision.iter().map(|c| ("collision", &c.origin, &c.geometry)));
+        for (what, origin, g) in geoms {
+            if !origin_ok(origin) {
+                return Err(format!(
+                    "link `{}` has a <{what}> <origin> that is not finite numbers",
+                    l.name
+                ));
+            }
+            let sizes_ok = match g {
+                urdf_rs::Geometry::Box { size } => size.0.iter().all(|x| x.is_finite() && *x >= 0.0),
+                urdf_rs::Geometry::Cylinder { radius, length }
+                | urdf_rs::Geometry::Capsule { radius, length } => {
+                    [*radius, *length].iter().all(|x| x.is_finite() && *x >= 0.0)
+                }
+                urdf_rs::Geometry::Sphere { radius } => radius.is_finite() && *radius >= 0.0,
+                urdf_rs::Geometry::Mesh { scale, .. } => {
+                    scale.as_ref().is_none_or(|s| finite3(&s.0))
+                }
+            };
+            if !sizes_ok {
+                return Err(format!(
+                    "link `{}` has a <{what}> geometry whose size or scale is negative or not finite",
+                    l.name
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One warning per link that a moving joint of the camera chain (`path`,
+/// joint indices) carries but that has no mass,
+/// counting the links folded into it through fixed joints: the physics gives
+/// it [`default_inertial`].
+fn massless_warnings(robot: &urdf_rs::Robot, path: &[usize], warnings: &mut Vec<String>) {
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &robot.joints {
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    let mass_of = |name: &str| {
+        robot
+            .links
+            .iter()
+            .find(|l| l.name == name)
+            .map_or(0.0, |l| l.inertial.mass.value)
+    };
+    for j in path.iter().map(|&ji| &robot.joints[ji]) {
+        if j.joint_type == urdf_rs::JointType::Fixed {
+            continue;
+        }
+        // The child and everything fixed below it.
+        let mut total = 0.0;
+        let mut stack = vec![j.child.link.as_str()];
+        let mut seen = 0;
+        while let Some(l) = stack.pop() {
+            seen += 1;
+            if seen > robot.links.len() {
+                break;
+            }
+            total += mass_of(l);
+            for c in children.get(l).into_iter().flatten() {
+                if c.joint_type == urdf_rs::JointType::Fixed {
+                    stack.push(c.child.link.as_str());
+                }
+            }
+        }
+        if total <= 0.0 || total.is_nan() {
+            warnings.push(format!(
+                "link `{}` (moved by joint `{}`) has no mass: the physics gives it {DEFAULT_LINK_MASS} kg and {DEFAULT_LINK_INERTIA} kg·m² about each axis",
+                j.child.link, j.name
+            ));
+        }
+    }
+}
+
+/// Mass given to a moving link that has none, kg (see [`default_inertial`]).
+pub const DEFAULT_LINK_MASS: f64 = 0.05;
+
+/// Principal moment of inertia given to a moving link that has no mass,
+/// kg·m² (a 0.05 kg solid sphere of about 10 cm diameter).
+pub const DEFAULT_LINK_INERTIA: f64 = 5e-5;
+
+/// The inertial of a moving link without mass: [`DEFAULT_LINK_MASS`] at the
+/// link origin with [`DEFAULT_LINK_INERTIA`] about each axis. The motors
+/// are acceleration-based, so this small mass changes the tracking little;
+/// it keeps rapier's multibody mass matrix invertible (a zero-mass link
+/// makes it singular).
+pub fn default_inertial() -> urdf_rs::Inertial {
+    let i = DEFAULT_LINK_INERTIA;
+    urdf_rs::Inertial {
+        origin: urdf_rs::Pose::default(),
+        mass: urdf_rs::Mass {
+            value: DEFAULT_LINK_MASS,
+        },
+        inertia: urdf_rs::Inertia {
+            ixx: i,
+            ixy: 0.0,
+            ixz: 0.0,
+            iyy: i,
+            iyz: 0.0,
+            izz: i,
+        },
     }
 }
 

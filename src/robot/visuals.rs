@@ -2,7 +2,8 @@
 //! recording (the lead logs each link's shapes once and its pose each step).
 //! Mesh file names are resolved here, relative to the URDF file, without ROS:
 //! `package://PKG/REST` is looked up in the URDF's directory and its
-//! ancestors (never through `rospack`), `file://` is stripped, and relative
+//! ancestors (never through `rospack`) in the folder layouts ROS packages
+//! come in (see [`package_candidates`]), `file://` is stripped, and relative
 //! paths are taken from the URDF's directory.
 
 use super::chain::pose_from_xyz_rpy;
@@ -70,6 +71,46 @@ pub struct LinkVisuals {
     pub visuals: Vec<VisualGeom>,
 }
 
+/// Where `package://PKG/TAIL` may be, in the order it is looked for, from
+/// the URDF's directory `urdf_dir` and each of its ancestors, nearest first
+/// (a relative `urdf_dir` is walked up to the file-system root through its
+/// absolute form):
+///
+/// 1. `DIR/TAIL` where `DIR` is itself named `PKG` or `PKG_description`
+///    (the URDF inside its own package: `PKG/urdf/robot.urdf`, meshes in
+///    `PKG/meshes/`);
+/// 2. `DIR/PKG/TAIL`, `DIR/PKG_description/TAIL` (a source checkout, a
+///    repository folder with the `_description` suffix) and
+///    `DIR/share/PKG/TAIL` (an installed catkin or colcon prefix,
+///    `install/share/PKG/`);
+/// 3. `DIR/TAIL` for every `DIR` (a URDF copied out of its package with
+///    the meshes folder beside it).
+pub fn package_candidates(pkg: &str, tail: &str, urdf_dir: &Path) -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = urdf_dir.ancestors().map(Path::to_path_buf).collect();
+    if urdf_dir.is_relative() {
+        if let Ok(abs) = std::path::absolute(urdf_dir) {
+            dirs.extend(abs.ancestors().skip(1).map(Path::to_path_buf));
+        }
+    }
+    let described = format!("{pkg}_description");
+    let mut out = Vec::with_capacity(5 * dirs.len());
+    for dir in &dirs {
+        if dir
+            .file_name()
+            .is_some_and(|n| n == pkg || n == described.as_str())
+        {
+            out.push(dir.join(tail));
+        }
+    }
+    for dir in &dirs {
+        out.push(dir.join(pkg).join(tail));
+        out.push(dir.join(&described).join(tail));
+        out.push(dir.join("share").join(pkg).join(tail));
+    }
+    out.extend(dirs.iter().map(|d| d.join(tail)));
+    out
+}
+
 /// Resolves a URDF mesh file name against the URDF's directory (see the
 /// module doc). Returns the path and whether it exists.
 pub fn resolve_mesh_path(filename: &str, urdf_dir: &Path) -> (PathBuf, bool) {
@@ -94,18 +135,11 @@ pub fn resolve_mesh_path(filename: &str, urdf_dir: &Path) -> (PathBuf, bool) {
     }
     if let Some(rest) = filename.strip_prefix("package://") {
         let (pkg, tail) = rest.split_once('/').unwrap_or((rest, ""));
-        let mut candidates = Vec::new();
-        for dir in urdf_dir.ancestors() {
-            candidates.push(dir.join(tail));
-            candidates.push(dir.join(pkg).join(tail));
-            if dir.file_name().is_some_and(|n| n == pkg) {
-                candidates.insert(0, dir.join(tail));
-            }
-        }
-        for c in &candidates {
-            if c.is_file() {
-                return (c.clone(), true);
-            }
+        if let Some(c) = package_candidates(pkg, tail, urdf_dir)
+            .into_iter()
+            .find(|c| c.is_file())
+        {
+            return (c, true);
         }
         return (urdf_dir.join(tail), false);
     }
@@ -277,6 +311,52 @@ mod tests {
         let (p, ok) =
             resolve_mesh_path(&format!("file://{}", abs.display()), Path::new("/nowhere"));
         assert!(ok && p == abs);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn package_meshes_resolve_in_share_and_description_layouts() {
+        let root =
+            std::env::temp_dir().join(format!("dynservo-robot-layouts-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let write = |rel: &str| {
+            let p = root.join(rel);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(&p, b"solid").unwrap();
+            p
+        };
+        // An installed prefix: `install/share/PKG/...`, the URDF elsewhere
+        // under `install/` (or in the prefix itself).
+        let share = write("install/share/arm_support/meshes/visual/link_1.stl");
+        let urdf_dir = root.join("install/lib/my_cell/urdf");
+        std::fs::create_dir_all(&urdf_dir).unwrap();
+        let file = "package://arm_support/meshes/visual/link_1.stl";
+        assert_eq!(resolve_mesh_path(file, &urdf_dir), (share.clone(), true));
+        assert_eq!(
+            resolve_mesh_path(file, &root.join("install")),
+            (share, true)
+        );
+        // A source checkout whose folder carries `_description`: package
+        // `arm` in `src/arm_description/`, the URDF inside it or beside it.
+        let desc = write("src/arm_description/meshes/link_2.stl");
+        let inside = root.join("src/arm_description/urdf");
+        std::fs::create_dir_all(&inside).unwrap();
+        let file = "package://arm/meshes/link_2.stl";
+        assert_eq!(resolve_mesh_path(file, &inside), (desc.clone(), true));
+        assert_eq!(resolve_mesh_path(file, &root.join("src")), (desc, true));
+        // The package folder containing the URDF wins over a farther
+        // `share/PKG` of the same name.
+        let own = write("src/arm_description/meshes/visual/link_1.stl");
+        let _far = write("share/arm_description/meshes/visual/link_1.stl");
+        let file = "package://arm_description/meshes/visual/link_1.stl";
+        assert_eq!(resolve_mesh_path(file, &inside), (own, true));
+        // Nothing there: not found, reported against the URDF's directory.
+        let (p, ok) = resolve_mesh_path("package://nothing/meshes/x.stl", &inside);
+        assert!(!ok && p == inside.join("meshes/x.stl"), "{p:?}");
+        // A relative URDF directory is walked up through its absolute form.
+        let cands = package_candidates("p", "m.stl", Path::new("rel/dir"));
+        assert!(cands.contains(&Path::new("rel/dir/share/p/m.stl").to_path_buf()));
+        assert!(cands.iter().any(|c| c.is_absolute()), "{cands:?}");
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -125,6 +125,8 @@ pub struct RobotWorld {
     vmax: Vec<f64>,
     /// Kinematic drive: the exact joint state. Motor drive: the reference.
     q: Vec<f64>,
+    /// Armature of each actuated joint (kg·m² or kg), chain order.
+    armature: Vec<f64>,
     time: f64,
     scratch: Scratch,
     pub(crate) props: Props,
@@ -174,6 +176,7 @@ impl Clone for RobotWorld {
             limits: self.limits.clone(),
             vmax: self.vmax.clone(),
             q: self.q.clone(),
+            armature: self.armature.clone(),
             time: self.time,
             scratch: self.scratch.clone(),
             props: self.props.clone(),
@@ -191,6 +194,18 @@ pub const CARTESIAN_KP: f64 = 32400.0;
 
 /// The motor position gain of an articulated arm, 1/s² (360 rad/s).
 pub const ARTICULATED_KP: f64 = 130000.0;
+
+/// The default armature ratio of an arm ([`super::inertia::armature`]):
+/// [`super::inertia::ARTICULATED_ARMATURE_RATIO`] for an articulated arm,
+/// 0 for a Cartesian one (its joints barely couple: see
+/// [`default_motor_gains`]).
+pub fn default_armature_ratio(chain: &super::Chain) -> f64 {
+    if default_motor_gains(chain).1 == 1 {
+        0.0
+    } else {
+        super::inertia::ARTICULATED_ARMATURE_RATIO
+    }
+}
 
 /// The default motor gain and solver iterations of an arm, from its
 /// structure: Cartesian (at least three prismatic joints on the chain carry
@@ -236,15 +251,28 @@ impl RobotWorld {
     pub fn new(cfg: &RobotConfig, base_dir: &Path) -> Result<Self, RobotError> {
         cfg.validate()?;
         let model = RobotModel::load(cfg, base_dir)?;
-        Self::from_model(cfg, model)
+        let q_start = model.start_for(cfg)?;
+        Self::from_parts(cfg, model, q_start)
     }
 
-    /// As [`Self::new`] with an already loaded (and placed, see
-    /// [`RobotModel::place`]) model.
+    /// As [`Self::new`] with an already loaded model (placed here by `cfg`,
+    /// see [`RobotModel::place`]; the start solved by
+    /// [`RobotModel::start_for`]).
     pub fn from_model(cfg: &RobotConfig, mut model: RobotModel) -> Result<Self, RobotError> {
         cfg.validate()?;
         model.place(cfg)?;
-        let q_start = model.start_pose(cfg.q_start.as_deref())?;
+        let q_start = model.start_for(cfg)?;
+        Self::from_parts(cfg, model, q_start)
+    }
+
+    /// The world of a model that validation has loaded, placed and solved
+    /// the start of (`q_start`, chain order): no file is read and nothing
+    /// is checked again (the scenario's validation returned both).
+    pub fn from_parts(
+        cfg: &RobotConfig,
+        model: RobotModel,
+        q_start: Vec<f64>,
+    ) -> Result<Self, RobotError> {
         let internal = |m: &str| RobotError::Structure {
             file: model.file.clone(),
             message: m.to_string(),
@@ -411,6 +439,7 @@ impl RobotWorld {
             limits,
             vmax,
             q: q_start,
+            armature: vec![0.0; n],
             time: 0.0,
             scratch: Scratch {
                 jac: Matrix6xX::zeros(n),
@@ -422,6 +451,21 @@ impl RobotWorld {
             model,
         };
         world.impose_q();
+        // Armature from the joint-space mass matrix at the start pose
+        // (`[robot] armature_ratio`, default by structure).
+        let ratio = cfg.armature_ratio.unwrap_or(default_armature_ratio(&world.model.chain));
+        if ratio > 0.0 {
+            let m = super::inertia::mass_matrix(&world.model, &world.q);
+            let a = super::inertia::armature(&m, ratio);
+            let act = world.act.clone();
+            let mb = Self::multibody_in(&mut world.physics.multibody_joints, world.multibody);
+            let mut arm = mb.armature().clone();
+            for (k, ak) in act.iter().zip(&a) {
+                arm[k.dof] = *ak as Real;
+            }
+            mb.armature_mut().copy_from(&arm);
+            world.armature = a;
+        }
         if world.drive == Drive::Motor {
             let efforts: Vec<f64> = (0..n)
                 .map(|k| world.model.chain.actuated_joint(k).effort)
@@ -545,6 +589,13 @@ impl RobotWorld {
     /// Names of the actuated joints, root first.
     pub fn joint_names(&self) -> Vec<String> {
         self.model.chain.actuated_names()
+    }
+
+    /// Armature of each actuated joint (kg·m² revolute, kg prismatic),
+    /// chain order: `[robot] armature_ratio` × the joint's own inertia at
+    /// the start pose (zero on a Cartesian arm by default).
+    pub fn armature(&self) -> &[f64] {
+        &self.armature
     }
 
     /// Joint limits `(lower, upper)` of the actuated joints.

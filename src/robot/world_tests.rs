@@ -94,6 +94,59 @@ fn any_six_dof_urdf_with_a_camera_link_works() {
     );
 }
 
+/// Fixed joints before the first moving joint (a `world` link, as in the
+/// published UR5 and xArm6 descriptions), between two moving joints and
+/// after the last, and moving links without `<inertial>`: the world builds
+/// (it used to panic inside rapier3d-urdf on a moving joint whose parent
+/// was folded), the massless links are named in warnings, and rapier's
+/// camera pose is the chain's.
+#[test]
+fn fixed_joints_anywhere_and_massless_links_build_a_world() {
+    let text = urdf6("", "revolute")
+        // A world link and a fixed joint first.
+        .replace(
+            "<link name=\"l0\"/>",
+            "<link name=\"world\"/><joint name=\"world_joint\" type=\"fixed\"><parent link=\"world\"/><child link=\"l0\"/><origin xyz=\"0.1 0 0.2\" rpy=\"0 0 0.3\"/></joint><link name=\"l0\"/>",
+        )
+        // A fixed flange between joints 3 and 4 (j3 hangs from it).
+        .replace(
+            "<parent link=\"l3\"/><child link=\"l4\"/>",
+            "<parent link=\"flange3\"/><child link=\"l4\"/>",
+        )
+        .replace(
+            "</robot>",
+            "<link name=\"flange3\"/><joint name=\"f3\" type=\"fixed\"><parent link=\"l3\"/><child link=\"flange3\"/><origin xyz=\"0 0.05 0\" rpy=\"0.2 0 0\"/></joint></robot>",
+        )
+        // Link 5 without mass.
+        .replacen(
+            "<link name=\"l5\"><inertial><mass value=\"1\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial></link>",
+            "<link name=\"l5\"/>",
+            1,
+        );
+    let model = RobotModel::parse(&text, "t.urdf", Path::new("."), "camera").unwrap();
+    assert_eq!(model.chain.dof(), 6);
+    assert!(
+        model.warnings.iter().any(|w| w.contains("`l5`") && w.contains("no mass")),
+        "{:?}",
+        model.warnings
+    );
+    for drive in [Drive::Kinematic, Drive::Motor] {
+        let cfg = RobotConfig {
+            drive,
+            q_start: Some(vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6]),
+            pinv_threshold: 1e-3,
+            gravity: false,
+            ..Default::default()
+        };
+        let w = RobotWorld::from_model(&cfg, model.clone()).unwrap();
+        let q = w.joint_positions();
+        let d = (w.camera_pose_physics().translation - w.forward_kinematics_camera(&q).translation)
+            .length();
+        assert!(d < 1e-5, "{drive:?}: {d}");
+        assert!(angle_between(&w.camera_pose_physics(), &w.forward_kinematics_camera(&q)) < 1e-5);
+    }
+}
+
 #[test]
 fn kinematic_drive_produces_the_commanded_twist() {
     // Without the free roll (which, near a limit, leaves ω_z to the arm).

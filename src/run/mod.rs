@@ -97,10 +97,12 @@ impl BuiltWorld {
     }
 }
 
-/// What the robot world needs from a validated scenario.
-pub fn robot_setup(v: &ValidatedScenario) -> RobotSetup<'_> {
+/// What the robot world needs from a validated scenario; `None` when it is
+/// not a robot scenario.
+pub fn robot_setup(v: &ValidatedScenario) -> Option<RobotSetup<'_>> {
     let sc = v.scenario();
-    RobotSetup {
+    let (model, q_start) = v.robot()?;
+    Some(RobotSetup {
         robot: &sc.robot,
         scene: &sc.scene,
         estimator: &sc.estimator,
@@ -108,7 +110,9 @@ pub fn robot_setup(v: &ValidatedScenario) -> RobotSetup<'_> {
         detection: sc.detection.as_ref(),
         camera: v.camera(),
         base_dir: &v.loaded().base_dir,
-    }
+        model,
+        q_start,
+    })
 }
 
 /// Builds the world of a validated scenario.
@@ -122,7 +126,9 @@ pub fn build_world(v: &ValidatedScenario) -> Result<BuiltWorld, InputError> {
                 .map_err(|e| at(e.in_section("kinematic")))?,
         ),
         WorldKind::Robot => {
-            let setup = robot_setup(v);
+            let setup = robot_setup(v).ok_or_else(|| {
+                InputError::plain(&loaded.source, "the robot was not validated")
+            })?;
             let exp = RobotExperiment::new(&setup).map_err(|e| match e {
                 SetupError::Field(f) => at(f),
                 SetupError::Robot(r) => crate::scenario::robot_input_error(loaded, &r),
@@ -151,30 +157,83 @@ pub fn robot_experiment(loaded: &LoadedScenario) -> Result<RobotExperiment, Inpu
     }
 }
 
-/// Checks, without creating anything, that an output file can be written:
-/// not a directory, and its folder exists (the recording's folder is
-/// created, so it is exempt).
-fn check_output(path: &Path, what: &str, create_dir: bool) -> Result<(), InputError> {
+/// Checks, before anything is written, that an output file can be written
+/// (a path that cannot is bad input, exit status 2, naming it): not a
+/// directory; its folder exists, or with `create_dir` (folders the writer
+/// creates) its nearest existing ancestor is a folder; that folder is
+/// writable; an existing file is writable and not read-only. Whether a
+/// folder is writable is asked of the file system itself, by creating an
+/// empty probe file there and removing it at once (permissions, read-only
+/// mounts and ACLs alike); nothing else is created. `what` names the output
+/// in the message (`CSV`, `recording`, `figure`).
+pub fn check_output(path: &Path, what: &str, create_dir: bool) -> Result<(), InputError> {
     let bad = |m: String| InputError::plain(path.display().to_string(), m);
     if path.is_dir() {
         return Err(bad(format!("cannot write {what}: it is a directory")));
     }
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-    if let Some(d) = dir {
-        if !create_dir && !d.is_dir() {
-            return Err(bad(format!(
-                "cannot write {what}: folder {} does not exist",
-                d.display()
-            )));
-        }
+    let here = Path::new(".");
+    let nonempty = |d: &Path| !d.as_os_str().is_empty();
+    let dir = path.parent().filter(|d| nonempty(d)).unwrap_or(here);
+    if !create_dir && !dir.exists() {
+        return Err(bad(format!(
+            "cannot write {what}: folder {} does not exist",
+            dir.display()
+        )));
     }
+    // The folder, or the nearest existing one above it that would hold the
+    // folders to create.
+    let existing = dir
+        .ancestors()
+        .map(|a| if nonempty(a) { a } else { here })
+        .find(|a| a.exists())
+        .unwrap_or(here);
+    if !existing.is_dir() {
+        return Err(bad(format!(
+            "cannot write {what}: {} is not a folder",
+            existing.display()
+        )));
+    }
+    probe_writable(existing).map_err(|e| {
+        bad(format!(
+            "cannot write {what}: folder {} is not writable ({e})",
+            existing.display()
+        ))
+    })?;
     if path.exists() {
         let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot write {what}: {e}")))?;
         if meta.permissions().readonly() {
             return Err(bad(format!("cannot write {what}: the file is read-only")));
         }
+        // Opened for appending and closed: the file is not changed.
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| bad(format!("cannot write {what}: {e}")))?;
     }
     Ok(())
+}
+
+/// Creates an empty, uniquely named file in `dir` and removes it: whether
+/// files can be created there.
+fn probe_writable(dir: &Path) -> std::io::Result<()> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static PROBES: AtomicU64 = AtomicU64::new(0);
+    let n = PROBES.fetch_add(1, Ordering::Relaxed);
+    let probe = dir.join(format!(".dynservo-write-probe-{}-{n}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(f) => {
+            drop(f);
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        // Someone else's file of that name: the folder takes files.
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        Err(e) => Err(e),
+    }
 }
 
 /// Runs the loop of `world` with the CSV sink and, when there is one, the

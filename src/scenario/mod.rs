@@ -11,6 +11,7 @@
 //! the estimator, the URDF and start pose) and returns the
 //! [`ValidatedScenario`] that runs need, before any output file is opened.
 
+pub mod budget;
 pub mod builtin;
 mod locate;
 mod sections;

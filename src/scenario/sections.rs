@@ -89,7 +89,11 @@ impl Default for CameraConfig {
 }
 
 impl CameraConfig {
-    /// Checks size and field of view.
+    /// Checks size and field of view: each side 1 … 8192 pixels, and at
+    /// most [`crate::motion::io::MAX_PIXELS`] pixels in all (2²⁴, e.g.
+    /// 4096 × 4096, the largest frame `dynservo estimate` reads): the robot
+    /// world holds about 50 bytes per pixel (frames, estimator, detector),
+    /// 0.9 GB at that size, and 3.2 GB at 8192 × 8192 (measured).
     pub fn validate(&self) -> Result<(), FieldError> {
         for (f, v) in [("width", self.width), ("height", self.height)] {
             if v == 0 || v > 8192 {
@@ -98,6 +102,18 @@ impl CameraConfig {
                     format!("must be between 1 and 8192 pixels (got {v})"),
                 ));
             }
+        }
+        let max = crate::motion::io::MAX_PIXELS;
+        if self.width * self.height > max {
+            return Err(FieldError::new(
+                "width",
+                format!(
+                    "width × height must be at most {max} pixels (e.g. 4096 × 4096; got {} × {} = {})",
+                    self.width,
+                    self.height,
+                    self.width * self.height
+                ),
+            ));
         }
         let d = crate::error::finite("fov_deg", self.fov_deg)?;
         if !(d > 0.0 && d < 180.0) {

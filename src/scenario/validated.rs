@@ -14,6 +14,10 @@ pub struct ValidatedScenario {
     loaded: LoadedScenario,
     law: Law,
     camera: Intrinsics,
+    /// Robot world: the URDF as loaded and placed, and the start pose
+    /// (solved from `[robot.start]`, or `q_start`, or the default), which
+    /// the world is built from without reading the file again.
+    robot: Option<(RobotModel, Vec<f64>)>,
 }
 
 impl ValidatedScenario {
@@ -36,6 +40,12 @@ impl ValidatedScenario {
     pub fn camera(&self) -> Intrinsics {
         self.camera
     }
+
+    /// Robot world: the loaded, placed robot and its checked start pose
+    /// (joint positions, chain order). `None` in the kinematic world.
+    pub fn robot(&self) -> Option<(&RobotModel, &[f64])> {
+        self.robot.as_ref().map(|(m, q)| (m, q.as_slice()))
+    }
 }
 
 /// Maps a robot error to an input error located in the scenario (config
@@ -52,7 +62,9 @@ pub fn robot_input_error(loaded: &LoadedScenario, e: &RobotError) -> InputError 
 /// Checks the whole scenario: every section, the law against the world's
 /// observation (the estimator's method in the robot world), and, for robot
 /// scenarios, the URDF, the camera link, `q_start` against the joint limits
-/// and a start pose that looks down at the floor. Opens no output file.
+/// and a start pose that looks down at the floor; last, the run's
+/// worst-case work against the budgets of [`super::budget`]. Opens no
+/// output file.
 pub fn validate(loaded: LoadedScenario) -> Result<ValidatedScenario, InputError> {
     let at = |e: FieldError| InputError::from_field(&loaded.source, &loaded.text, &e);
     let sc = &loaded.scenario;
@@ -62,6 +74,7 @@ pub fn validate(loaded: LoadedScenario) -> Result<ValidatedScenario, InputError>
         .camera
         .intrinsics()
         .map_err(|e| at(e.in_section("camera")))?;
+    let mut robot = None;
     if sc.scenario.world == WorldKind::Robot {
         sc.robot_loop
             .validate()
@@ -95,19 +108,36 @@ pub fn validate(loaded: LoadedScenario) -> Result<ValidatedScenario, InputError>
         sc.robot.validate().map_err(|e| at(e.in_section("robot")))?;
         let model = RobotModel::load(&sc.robot, &loaded.base_dir)
             .map_err(|e| robot_input_error(&loaded, &e))?;
+        if let Some(st) = &sc.robot.start {
+            // Checked before the inverse kinematics: the same rule as the
+            // solved pose's below, on the asked one.
+            if sc.robot_loop.scene_at_gaze && st.look_down_deg.to_radians().sin() <= 1e-3 {
+                let mut e = crate::world::looking_down_error();
+                e.field = "robot.start.look_down_deg".into();
+                return Err(at(e));
+            }
+        }
         let q_start = model
-            .start_pose(sc.robot.q_start.as_deref())
+            .start_for(&sc.robot)
             .map_err(|e| robot_input_error(&loaded, &e))?;
         if sc.robot_loop.scene_at_gaze {
             let axis = model.chain.forward(&q_start).optical_axis();
             if axis.z >= -1e-3 {
-                return Err(at(crate::world::looking_down_error()));
+                let mut e = crate::world::looking_down_error();
+                if sc.robot.start.is_some() {
+                    e.field = "robot.start.look_down_deg".into();
+                }
+                return Err(at(e));
             }
         }
+        robot = Some((model, q_start));
     }
+    // The products of the fields checked above: the run's worst-case work.
+    super::budget::check(sc, &loaded.text).map_err(at)?;
     Ok(ValidatedScenario {
         loaded,
         law,
         camera,
+        robot,
     })
 }

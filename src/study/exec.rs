@@ -100,7 +100,7 @@ impl Worker {
                 }
             },
             WorldKind::Robot => {
-                let setup = robot_setup(&v);
+                let setup = robot_setup(&v).ok_or("the robot was not validated")?;
                 let reuse = self.robot.as_ref().is_some_and(|e| e.can_restart(&setup));
                 if reuse {
                     let exp = self.robot.as_mut().expect("checked");

@@ -31,7 +31,7 @@ use crate::filter::ObservationFilter;
 use crate::motion::{Estimate, Estimator, EstimatorConfig};
 use crate::observation::{Degeneracy, ObservationKind, PanTilt};
 use crate::render::{Frame, Renderer};
-use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotWorld, StepReport};
+use crate::robot::{CameraTwist, RobotConfig, RobotError, RobotModel, RobotWorld, StepReport};
 use crate::scene::{Scene, SceneConfig, SceneQuery, MOVING_BOX_ID};
 use crate::servo::{ControlMode, Observed, Truth, World, WorldError, WorldStop};
 use glam::{DQuat, DVec3};
@@ -108,14 +108,30 @@ impl RobotLoopConfig {
                 ));
             }
         }
-        positive("frame_interval", self.frame_interval)?;
-        finite("control_period", self.control_period)?;
-        if self.control_period < 0.0 {
-            return Err(FieldError::new("control_period", "must be ≥ 0"));
+        // Every period is simulated in physics sub-steps: bounded below by
+        // the smallest time step and above by what one drive step accepts.
+        let (min, max) = (
+            crate::scenario::budget::MIN_TIME_STEP,
+            crate::scenario::budget::MAX_PERIOD,
+        );
+        let v = positive("frame_interval", self.frame_interval)?;
+        if !(min..=max).contains(&v) {
+            return Err(FieldError::new(
+                "frame_interval",
+                format!("must be between {min} s and {max} s (got {v:?})"),
+            ));
         }
-        finite("settle_time", self.settle_time)?;
-        if self.settle_time < 0.0 {
-            return Err(FieldError::new("settle_time", "must be ≥ 0"));
+        for (f, v) in [
+            ("control_period", self.control_period),
+            ("settle_time", self.settle_time),
+        ] {
+            let v = finite(f, v)?;
+            if v != 0.0 && !(min..=max).contains(&v) {
+                return Err(FieldError::new(
+                    f,
+                    format!("must be 0 or between {min} s and {max} s (got {v:?})"),
+                ));
+            }
         }
         positive("max_rotation_rate", self.max_rotation_rate)?;
         finite("min_camera_height", self.min_camera_height)?;
@@ -150,6 +166,10 @@ pub struct RobotSetup<'a> {
     pub camera: Intrinsics,
     /// Directory relative URDF paths are resolved from.
     pub base_dir: &'a Path,
+    /// The robot as validation loaded and placed it.
+    pub model: &'a RobotModel,
+    /// The start pose validation solved and checked (chain order).
+    pub q_start: &'a [f64],
 }
 
 /// The error of a start pose whose camera does not look down at the floor
@@ -311,7 +331,7 @@ impl RobotExperiment {
         }
         s.run.validate().map_err(field("robot_loop"))?;
         s.estimator.validate().map_err(field("estimator"))?;
-        let mut arm = RobotWorld::new(s.robot, s.base_dir)?;
+        let mut arm = RobotWorld::from_parts(s.robot, s.model.clone(), s.q_start.to_vec())?;
         let start = arm.camera_pose();
         let mut scene = Scene::from_config(s.scene).map_err(field("scene"))?;
         if s.run.scene_at_gaze {

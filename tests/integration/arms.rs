@@ -437,3 +437,83 @@ fn afma6_laws_converge_from_random_starts() {
         );
     }
 }
+
+/// The corpus arms (`tests/fixtures/robots/corpus/`), each on a 0.5 m
+/// pedestal with the camera started by `[robot.start]` 65° down: (file, camera
+/// position). The camera link is `camera` on every one.
+pub(crate) const CORPUS_TRACKING: [(&str, [f64; 3]); 6] = [
+    ("ur5.urdf", [0.35, 0.1, 1.0]),
+    ("xarm6.urdf", [0.35, 0.0, 0.95]),
+    ("xarm7_fixed_links.urdf", [0.35, 0.0, 0.95]),
+    ("gen3_massless.urdf", [0.35, 0.0, 1.0]),
+    ("xarm6_gripper.urdf", [0.35, 0.0, 0.9]),
+    // A small arm (0.58 m reach): higher and to the side, so that the
+    // 0.3 m of travel of the check keeps it off its singularities.
+    ("irb120_meshes.urdf", [0.3, 0.1, 0.95]),
+];
+
+/// The twist-tracking check of [`default_gains_track_the_twist_on_every_arm`]
+/// on a built world: the worst mean twist error over a control period as a
+/// fraction of the command, and the worst rotation seen during an image
+/// pair taken after the rotation is withdrawn (rad/s).
+fn tracking(w: &mut RobotWorld) -> (f64, f64) {
+    let v = [0.02, 0.0, -0.045];
+    let (mut rot, mut pair) = (0.0f64, 0.0f64);
+    for k in 0..24 {
+        let wk = if k % 2 == 0 {
+            [0.15, -0.1, 0.0]
+        } else {
+            [-0.05, 0.28, 0.0]
+        };
+        let cmd = CameraTwist {
+            linear_world: v,
+            angular_camera: wk,
+        };
+        let norm = (v.iter().chain(&wk).map(|x| x * x).sum::<f64>()).sqrt();
+        let r = w.step(cmd, 0.1).unwrap();
+        let mean = (r.mean_linear_error.powi(2) + r.mean_angular_error.powi(2)).sqrt();
+        rot = rot.max(mean / norm);
+        let still = CameraTwist {
+            linear_world: v,
+            angular_camera: [0.0; 3],
+        };
+        w.step(still, 0.05).unwrap();
+        let r = w.step(still, 0.1).unwrap();
+        pair = pair.max(r.mean_angular_error);
+    }
+    (rot, pair)
+}
+
+/// With default settings the motor drive tracks the commanded camera twist
+/// on every arm of the URDF corpus within the same bound as the built-in
+/// arms: mean twist error over a control period ≤ 10% of the command.
+#[test]
+fn default_gains_track_the_twist_on_corpus_arms() {
+    let mut worst = Vec::new();
+    for (file, pos) in CORPUS_TRACKING {
+        let cfg = RobotConfig {
+            urdf: format!("tests/fixtures/robots/corpus/{file}"),
+            camera_link: "camera".into(),
+            start: Some(dynservo::robot::CameraStart {
+                camera_position: pos,
+                look_down_deg: 65.0,
+                heading_deg: 0.0,
+                roll_deg: 0.0,
+            }),
+            base_xyz: [0.0, 0.0, 0.5],
+            drive: Drive::Motor,
+            ..Default::default()
+        };
+        let mut w = RobotWorld::new(&cfg, manifest()).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let (rot, pair) = tracking(&mut w);
+        eprintln!(
+            "{file}: worst mean twist error over a period {:.1}% of the command, rotation in the pair {pair:.5} rad/s",
+            100.0 * rot
+        );
+        worst.push((file, rot, pair));
+    }
+    for (file, rot, pair) in worst {
+        assert!(rot <= 0.10, "{file}: mean twist error {rot:.3} of the command");
+        assert!(pair <= 0.005, "{file}: {pair} rad/s of rotation in the pair");
+    }
+}

@@ -97,6 +97,24 @@ fn bad_scenarios_name_file_line_column_and_field() {
         &itbig,
         &["itbig.toml:9:14", "control.iterations"],
     );
+    // 10⁵ iterations × 10⁵ sub-steps: each bound alone, not their product.
+    let substeps = format!(
+        "{}[control]\niterations = 100000\n",
+        with(
+            "t0 = [2.0, 8.0, 2.0]",
+            "t0 = [2.0, 8.0, 2.0]\nsubsteps = 100000"
+        )
+    );
+    assert_bad(
+        &d,
+        "substeps.toml",
+        &substeps,
+        &[
+            "substeps.toml:8:12",
+            "kinematic.substeps",
+            "1.00e10 sub-steps",
+        ],
+    );
     let itneg = format!("{GOOD}[control]\niterations = -3\n");
     assert_bad(&d, "itneg.toml", &itneg, &["itneg.toml:9:14"]);
     for (f, v) in [
@@ -152,6 +170,92 @@ fn unwritable_outputs_are_input_errors() {
         assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
         assert!(err.contains("afile/sub"), "{err}");
     }
+}
+
+/// Every subcommand that writes files refuses an output it cannot write
+/// with exit status 2 and a message naming the path, as `run` does, before
+/// doing the work: a folder under a regular file, and (Linux) a folder of
+/// a file system nobody may write, even root.
+#[test]
+fn unwritable_outputs_are_input_errors_for_every_subcommand() {
+    let d = tmpdir("unwritable-all");
+    std::fs::write(d.join("afile"), "x").unwrap();
+    let ok = dynservo(
+        &["run", "paper-fig7-foe", "--csv", "s.csv", "--out", "s.rrd"],
+        &d,
+    );
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let mut targets = vec![d.join("afile/sub/x.png").display().to_string()];
+    if cfg!(target_os = "linux") {
+        targets.push("/proc/dynservo-no-such-dir/x.png".into());
+        targets.push("/proc/x.png".into());
+    }
+    for bad in &targets {
+        let bad = bad.as_str();
+        let cases: Vec<Vec<&str>> = vec![
+            vec!["plot", "s.csv", "--out", bad],
+            vec!["plot", "s.rrd", "--out", bad],
+            vec!["run", "paper-fig7-foe", "--csv", bad],
+            vec!["run", "paper-fig7-foe", "--json", bad],
+            vec!["run", "paper-fig7-foe", "--out", bad],
+            vec!["render", "scene-floor", "--out", bad],
+            vec!["photos", "--out", bad],
+        ];
+        for args in cases {
+            let out = dynservo(&args, &d);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+            assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+            let dir = Path::new(bad).parent().unwrap().display().to_string();
+            assert!(err.contains(&dir), "{args:?}: expected {dir:?} in {err}");
+            assert!(err.contains("cannot write"), "{args:?}: {err}");
+        }
+    }
+    // Nothing was created: no folder, no output, no probe file.
+    let mut left: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["afile", "s.csv", "s.rrd"]);
+    // `render --frame` past the run's last iteration is refused before any tick.
+    let out = dynservo(
+        &[
+            "render",
+            "scene-floor",
+            "--out",
+            "f.png",
+            "--frame",
+            "4000000000",
+        ],
+        &d,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--frame") && err.contains("control.iterations"),
+        "{err}"
+    );
+    assert!(!d.join("f.png").exists());
+    // `sweep --jobs` beyond the bound.
+    let out = dynservo(
+        &[
+            "sweep",
+            "stability-vel20",
+            "--jobs",
+            "100000",
+            "--out",
+            "sw",
+        ],
+        &d,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--jobs") && err.contains("1024"), "{err}");
 }
 
 #[test]

@@ -14,9 +14,15 @@
 //! region's `divergence_std` in issue 13, part 2 (tracked regions); their
 //! CSV did not change.
 //!
-//! `DYNSERVO_BLESS=1 cargo test --test integration every_builtin` rewrites
-//! both goldens of every built-in from this tree (then review the diff: only
-//! the scenarios your change meant to move may differ).
+//! `robot-panda-vel22-discrete` and `robot-iiwa-foe` were rewritten when
+//! articulated arms got their armature (`[robot] armature_ratio`, derived
+//! from the joint-space mass matrix): final angles 0.214° → 0.237° and
+//! 0.331° → 0.308°.
+//!
+//! `DYNSERVO_BLESS=NAME[,NAME…] cargo test --test integration every_builtin`
+//! rewrites both goldens of the built-ins it names, and only those: a
+//! golden is rewritten by name, never all at once, so that a change cannot
+//! bless a scenario it was not meant to move (the others still fail).
 
 use crate::common::tmpdir;
 use dynservo::run::{run_scenario, RunOptions};
@@ -46,7 +52,7 @@ fn every_builtin_gives_its_golden_csv() {
         let got = std::fs::read(d.join(format!("{name}.csv"))).unwrap();
         let summary = summary_value(&d.join(format!("{name}.json")));
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
-        if std::env::var_os("DYNSERVO_BLESS").is_some() {
+        if blessed(name) {
             // Only the goldens that differ are rewritten (the others keep
             // their formatting).
             if got != golden(name) {
@@ -71,6 +77,13 @@ fn every_builtin_gives_its_golden_csv() {
             "{name}: JSON summary differs from tests/golden/{name}.json"
         );
     }
+}
+
+/// Whether `DYNSERVO_BLESS` names this built-in (a comma-separated list of
+/// names; no wildcard).
+fn blessed(name: &str) -> bool {
+    std::env::var("DYNSERVO_BLESS")
+        .is_ok_and(|v| v.split(',').any(|n| n.trim() == name))
 }
 
 /// A run's JSON summary, less its recording path (absent with no recording).

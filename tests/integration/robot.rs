@@ -300,7 +300,9 @@ fn render_and_estimate_commands() {
 /// have the room they need; the discrete ones stop once converged (up to
 /// 100 iterations); Eq. 20 continuous takes λ = 0.021 (λτc ≈ 2/3 at the new
 /// height). The scenarios whose start did not change (accel, moving box)
-/// moved by at most 0.01°. The Panda and iiwa pins are their first runs.
+/// moved by at most 0.01°. The Panda and iiwa pins moved when articulated
+/// arms got an armature derived from their mass matrix (0.214° → 0.237°,
+/// 0.331° → 0.308°: within the ±0.05° the change was allowed).
 /// Physics, rendering and estimation are deterministic, so the tolerance
 /// is relative (0.1% of the value): it absorbs last-digit differences
 /// between optimisation levels, not a change of behaviour.
@@ -322,12 +324,8 @@ fn robot_final_angles_are_pinned() {
             0.6913972736853546,
             "max_iterations",
         ),
-        (
-            "robot-panda-vel22-discrete",
-            0.21418586551507127,
-            "converged",
-        ),
-        ("robot-iiwa-foe", 0.3305975685394172, "converged"),
+        ("robot-panda-vel22-discrete", 0.23731099171218, "converged"),
+        ("robot-iiwa-foe", 0.3082838967587079, "converged"),
     ];
     for (name, angle, status) in pins {
         let d = tmpdir(&format!("pin-{name}"));
