@@ -4,7 +4,7 @@
 //! arm whose `[robot.start]` the arm reaches with room to travel.
 //!
 //! The file is read with the guards of [`RobotModel::load`] (a regular
-//! file, at most [`MAX_URDF_BYTES`]) and checked by [`RobotModel::parse`]
+//! file, at most [`crate::robot::model::MAX_URDF_BYTES`]) and checked by [`RobotModel::parse`]
 //! (well-formed XML, one tree, supported joints, finite numbers): a broken
 //! file is a located error, exit status 2. The listing itself comes from one
 //! urdf-rs parse; each candidate camera link is then checked by
@@ -24,7 +24,6 @@ use super::args::RobotArgs;
 use crate::camera::Pose;
 use crate::robot::chain::rotation_log;
 use crate::robot::dls::{limit_avoidance, DampedInverse};
-use crate::robot::model::MAX_URDF_BYTES;
 use crate::robot::{
     solve_start, CameraStart, Chain, JointKind, RobotConfig, RobotError, RobotModel,
 };
@@ -37,7 +36,7 @@ use rapier3d_urdf::urdf_rs;
 use serde::Serialize;
 use std::collections::{HashMap, HashSet};
 use std::fmt::{self, Write as _};
-use std::io::Read;
+
 use std::path::{Component, Path, PathBuf};
 
 /// Height of the camera above the floor the starter scenario aims at, m.
@@ -121,27 +120,9 @@ fn robot_input(file: &str, e: &RobotError) -> RunError {
     input(file, s)
 }
 
-/// Reads a URDF file as [`RobotModel::load`] does: a regular file (not a
-/// device or a FIFO), at most [`MAX_URDF_BYTES`].
+/// Reads a URDF file as [`RobotModel::load`] does.
 fn read_urdf(path: &Path, file: &str) -> Result<String, RobotError> {
-    let io = |message: String| RobotError::Io {
-        file: file.to_string(),
-        message,
-    };
-    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
-    if !meta.is_file() {
-        return Err(io("not a regular file".into()));
-    }
-    let mut text = String::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_URDF_BYTES + 1).read_to_string(&mut text))
-        .map_err(|e| io(e.to_string()))?;
-    if text.len() as u64 > MAX_URDF_BYTES {
-        return Err(io(format!(
-            "larger than {MAX_URDF_BYTES} bytes, too large for a URDF"
-        )));
-    }
-    Ok(text)
+    crate::robot::model::read_urdf_file(path, file)
 }
 
 /// The name of a joint kind as the listing prints it.
@@ -712,6 +693,12 @@ fn value(v: Option<f64>, unit: &str) -> String {
     }
 }
 
+/// A limit of the URDF rounded to 0.001 for the table (`87`, `2.175`,
+/// `3.142`).
+fn compact(v: f64) -> f64 {
+    (v * 1e3).round() / 1e3
+}
+
 /// Joints `a → b → …` wrapped at about 96 columns, each line indented.
 fn wrapped(items: &[String], indent: usize) -> String {
     let mut out = String::new();
@@ -792,8 +779,8 @@ impl fmt::Display for RobotListing {
                         j.kind.clone(),
                         value(j.lower, j.unit),
                         value(j.upper, j.unit),
-                        format!("{} {eff}", j.effort),
-                        format!("{} {vel}", j.velocity),
+                        format!("{} {eff}", compact(j.effort)),
+                        format!("{} {vel}", compact(j.velocity)),
                     ]
                 })
                 .collect();
@@ -1019,21 +1006,6 @@ fn relative_to(target: &Path, from: &Path) -> std::io::Result<PathBuf> {
     Ok(out)
 }
 
-/// The normalised distance of `q` to the limits (as
-/// [`crate::robot::StartSolution::limit_distance`]).
-fn limit_distance(q: &[f64], limits: &[(f64, f64)]) -> f64 {
-    q.iter()
-        .zip(limits)
-        .map(|(&v, &(lo, hi))| {
-            if lo.is_finite() && hi.is_finite() && hi > lo {
-                ((v - lo).min(hi - v) / (hi - lo)).max(0.0)
-            } else {
-                0.5
-            }
-        })
-        .fold(0.5, f64::min)
-}
-
 /// Follows the camera path a run from `q0` is expected to take: the
 /// translation of `run` (speed, offset from the start's optical axis) for
 /// up to [`PATH_HORIZON_S`], while the optical axis turns onto it with the
@@ -1055,7 +1027,7 @@ pub fn travel_check(chain: &Chain, q0: &[f64], run: &RobotLoopConfig) -> Travel 
     let steps = (PATH_HORIZON_S / dt).round() as usize;
     let mut q = q0.to_vec();
     let mut out = Travel {
-        min_limit_distance: limit_distance(q0, &limits),
+        min_limit_distance: crate::robot::ik::limit_distance(q0, &limits),
         min_sigma: f64::INFINITY,
         max_error_m: 0.0,
         end_height_m: p0.translation.z,
@@ -1097,7 +1069,10 @@ pub fn travel_check(chain: &Chain, q0: &[f64], run: &RobotLoopConfig) -> Travel 
             .iter()
             .zip(&limits)
             .all(|(&v, &(lo, hi))| v >= lo && v <= hi);
-        let (ld, sigma) = (limit_distance(&q, &limits), inv.sigma_min());
+        let (ld, sigma) = (
+            crate::robot::ik::limit_distance(&q, &limits),
+            inv.sigma_min(),
+        );
         let error = (chain.forward(&q).translation - target.translation).length();
         if i < required {
             out.min_limit_distance = out.min_limit_distance.min(if inside { ld } else { 0.0 });
@@ -1221,7 +1196,7 @@ pub fn find_start(model: &RobotModel, run: &RobotLoopConfig) -> Option<FoundStar
                 return (true, None);
             }
             let travel = travel_check(&chain, &s.q, run);
-            let kept = travel.ok().then(|| FoundStart {
+            let kept = travel.ok().then_some(FoundStart {
                 base_xyz: cfg.base_xyz,
                 start,
                 q: s.q,

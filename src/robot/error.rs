@@ -105,13 +105,16 @@ pub enum RobotError {
     /// `[robot.start]` pose.
     Unreachable {
         /// The pose asked for.
-        asked: super::ik::CameraStart,
+        asked: Box<super::ik::CameraStart>,
         /// The closest pose found.
-        closest: super::ik::CameraStart,
+        closest: Box<super::ik::CameraStart>,
         /// Its position error, mm.
         position_error_mm: f64,
         /// Its orientation error, degrees.
         angle_error_deg: f64,
+        /// Smallest singular value of the camera Jacobian there (a pose
+        /// reached only at a singularity is refused too).
+        sigma_min: f64,
     },
 }
 
@@ -182,7 +185,20 @@ impl fmt::Display for RobotError {
                 "q_start[{index}] = {value} is outside the limits [{lower}, {upper}] of joint `{joint}`"
             ),
             RobotError::BadCommand(m) => write!(f, "bad robot command: {m}"),
-            RobotError::Unreachable { asked, closest, position_error_mm, angle_error_deg } => {
+            RobotError::Unreachable { asked, closest, position_error_mm, angle_error_deg, sigma_min }
+                if *position_error_mm < 1e-3 && *angle_error_deg < 1e-3 =>
+            {
+                let [x, y, z] = asked.camera_position;
+                write!(
+                    f,
+                    "the arm reaches the camera pose camera_position = [{x:.4}, {y:.4}, {z:.4}], \
+                     look_down_deg = {:.2} only at a singularity of its camera Jacobian (smallest \
+                     singular value {sigma_min:.1e} < {:.0e}): move the camera or turn it",
+                    asked.look_down_deg,
+                    super::ik::MIN_SIGMA
+                )
+            }
+            RobotError::Unreachable { asked, closest, position_error_mm, angle_error_deg, .. } => {
                 let p = |s: &super::ik::CameraStart| {
                     format!(
                         "camera_position = [{:.4}, {:.4}, {:.4}], look_down_deg = {:.2}, heading_deg = {:.2}, roll_deg = {:.2}",

@@ -197,12 +197,10 @@ fn pose_error(current: &Pose, target: &Pose) -> Vector6<f64> {
     Vector6::new(dp.x, dp.y, dp.z, dw.x, dw.y, dw.z)
 }
 
-fn evaluate(chain: &Chain, limits: &[(f64, f64)], q: &[f64], target: &Pose, seed: usize) -> StartSolution {
-    let p = chain.forward(q);
-    let e = pose_error(&p, target);
-    let sigma_min = DampedInverse::new(&chain.jacobian(q), 0.0, 0.0).sigma_min();
-    let limit_distance = q
-        .iter()
+/// Smallest normalised distance of `q` to the limits: 0 at a limit, 0.5
+/// in the middle of every range; unbounded (continuous) joints count 0.5.
+pub fn limit_distance(q: &[f64], limits: &[(f64, f64)]) -> f64 {
+    q.iter()
         .zip(limits)
         .map(|(&v, &(lo, hi))| {
             if lo.is_finite() && hi.is_finite() && hi > lo {
@@ -211,7 +209,20 @@ fn evaluate(chain: &Chain, limits: &[(f64, f64)], q: &[f64], target: &Pose, seed
                 0.5
             }
         })
-        .fold(0.5, f64::min);
+        .fold(0.5, f64::min)
+}
+
+fn evaluate(
+    chain: &Chain,
+    limits: &[(f64, f64)],
+    q: &[f64],
+    target: &Pose,
+    seed: usize,
+) -> StartSolution {
+    let p = chain.forward(q);
+    let e = pose_error(&p, target);
+    let sigma_min = DampedInverse::new(&chain.jacobian(q), 0.0, 0.0).sigma_min();
+    let limit_distance = limit_distance(q, limits);
     StartSolution {
         q: q.to_vec(),
         position_error_m: e.fixed_rows::<3>(0).norm(),
@@ -306,7 +317,10 @@ pub fn solve_start(
         descend(chain, &inner, &mut q, target);
         let s = evaluate(chain, &limits, &q, target, seed);
         if s.reached() {
-            if best.as_ref().is_none_or(|b| s.comfort() > b.comfort() + 1e-9) {
+            if best
+                .as_ref()
+                .is_none_or(|b| s.comfort() > b.comfort() + 1e-9)
+            {
                 best = Some(s);
             }
         } else if closest.as_ref().is_none_or(|c| s.miss() < c.miss()) {
@@ -336,7 +350,10 @@ mod tests {
         let z = p.rotation * DVec3::Z;
         let x = p.rotation * DVec3::X;
         let y = p.rotation * DVec3::Y;
-        assert!((z - DVec3::new(0.0, 70f64.to_radians().cos(), -70f64.to_radians().sin())).length() < 1e-12);
+        assert!(
+            (z - DVec3::new(0.0, 70f64.to_radians().cos(), -70f64.to_radians().sin())).length()
+                < 1e-12
+        );
         assert!(x.z.abs() < 1e-12, "image x horizontal");
         assert!(y.z < 0.0, "image y points down");
         // Straight down: image x still from the heading.
@@ -410,7 +427,10 @@ mod solve_tests {
             let target = m.chain.forward(&m.default_q_start);
             let s = solve_start(&m.chain, &m.default_q_start, &target).unwrap();
             let p = m.chain.forward(&s.q);
-            assert!((p.translation - target.translation).length() < 1e-6, "{urdf}");
+            assert!(
+                (p.translation - target.translation).length() < 1e-6,
+                "{urdf}"
+            );
             assert!(rotation_log(p.rotation.inverse() * target.rotation).length() < 1e-6);
             m.check_within_limits(&s.q).unwrap();
             // Without the default seed (a far one first), still reached.
@@ -418,10 +438,19 @@ mod solve_tests {
                 .chain
                 .limits()
                 .iter()
-                .map(|&(lo, hi)| if lo.is_finite() { lo + 0.9 * (hi - lo) } else { 2.0 })
+                .map(|&(lo, hi)| {
+                    if lo.is_finite() {
+                        lo + 0.9 * (hi - lo)
+                    } else {
+                        2.0
+                    }
+                })
                 .collect();
             let s = solve_start(&m.chain, &far, &target).unwrap();
-            assert!(s.position_error_m < 1e-6 && s.angle_error_rad < 1e-6, "{urdf}");
+            assert!(
+                s.position_error_m < 1e-6 && s.angle_error_rad < 1e-6,
+                "{urdf}"
+            );
             let away = Pose {
                 translation: target.translation + DVec3::new(10.0, 0.0, 0.0),
                 ..target

@@ -113,8 +113,8 @@ mod tests {
     /// positive definite; the armature is `ratio · M_kk`.
     #[test]
     fn mass_matrix_of_the_toy_arm() {
-        let m = RobotModel::parse(&urdf6("", "revolute"), "t.urdf", Path::new("."), "camera")
-            .unwrap();
+        let m =
+            RobotModel::parse(&urdf6("", "revolute"), "t.urdf", Path::new("."), "camera").unwrap();
         let q = [0.1, -0.2, 0.3, 0.4, -0.5, 0.6];
         let mm = mass_matrix(&m, &q);
         assert!((mm[(0, 0)] - 6.0).abs() < 1e-12, "{mm}");

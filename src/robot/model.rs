@@ -64,6 +64,30 @@ pub struct RobotModel {
     pub warnings: Vec<String>,
 }
 
+/// Reads a URDF file: a regular file (not a device or a FIFO: `/dev/zero`
+/// would be read forever, `/dev/stdin` would block), at most
+/// [`MAX_URDF_BYTES`]. `file` names it in the error.
+pub fn read_urdf_file(path: &Path, file: &str) -> Result<String, RobotError> {
+    let io = |message: String| RobotError::Io {
+        file: file.to_string(),
+        message,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(io("not a regular file".into()));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_URDF_BYTES + 1).read_to_string(&mut text))
+        .map_err(|e| io(e.to_string()))?;
+    if text.len() as u64 > MAX_URDF_BYTES {
+        return Err(io(format!(
+            "larger than {MAX_URDF_BYTES} bytes, too large for a URDF"
+        )));
+    }
+    Ok(text)
+}
+
 /// Extracts `Line: N, Column: M` from an XML parser message, when present.
 fn xml_position(message: &str) -> (Option<u32>, Option<u32>) {
     let num_after = |key: &str| -> Option<u32> {
@@ -108,25 +132,7 @@ impl RobotModel {
         }
         let path = base_dir.join(&cfg.urdf);
         let file = path.display().to_string();
-        let io = |message: String| RobotError::Io {
-            file: file.clone(),
-            message,
-        };
-        let meta = std::fs::metadata(&path).map_err(|e| io(e.to_string()))?;
-        // Not a device or a FIFO (`/dev/zero` would be read forever,
-        // `/dev/stdin` would block), and not larger than any URDF.
-        if !meta.is_file() {
-            return Err(io("not a regular file".into()));
-        }
-        let mut text = String::new();
-        std::fs::File::open(&path)
-            .and_then(|f| f.take(MAX_URDF_BYTES + 1).read_to_string(&mut text))
-            .map_err(|e| io(e.to_string()))?;
-        if text.len() as u64 > MAX_URDF_BYTES {
-            return Err(io(format!(
-                "larger than {MAX_URDF_BYTES} bytes, too large for a URDF"
-            )));
-        }
+        let text = read_urdf_file(&path, &file)?;
         let dir = path
             .parent()
             .map(Path::to_path_buf)
@@ -487,7 +493,10 @@ impl RobotModel {
         // documented default, so that the multibody's mass matrix stays
         // invertible.
         for (i, l) in out.links.iter_mut().enumerate() {
-            if host[i].0 == i && i != self.root_link && (l.inertial.mass.value <= 0.0 || l.inertial.mass.value.is_nan()) {
+            if host[i].0 == i
+                && i != self.root_link
+                && (l.inertial.mass.value <= 0.0 || l.inertial.mass.value.is_nan())
+            {
                 l.inertial = default_inertial();
             }
         }
@@ -567,10 +576,11 @@ impl RobotModel {
             Err(closest) => {
                 let reached = self.chain.forward(&closest.q);
                 Err(RobotError::Unreachable {
-                    asked: *start,
-                    closest: super::ik::CameraStart::from_pose(&reached),
+                    asked: Box::new(*start),
+                    closest: Box::new(super::ik::CameraStart::from_pose(&reached)),
                     position_error_mm: closest.position_error_m * 1e3,
                     angle_error_deg: closest.angle_error_rad.to_degrees(),
+                    sigma_min: closest.sigma_min,
                 })
             }
         }
@@ -658,7 +668,11 @@ fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), String> {
             .visual
             .iter()
             .map(|v| ("visual", &v.origin, &v.geometry))
-            .chain(l.collision.iter().map(|c| ("collision", &c.origin, &c.geometry)));
+            .chain(
+                l.collision
+                    .iter()
+                    .map(|c| ("collision", &c.origin, &c.geometry)),
+            );
         for (what, origin, g) in geoms {
             if !origin_ok(origin) {
                 return Err(format!(
@@ -667,11 +681,13 @@ fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), String> {
                 ));
             }
             let sizes_ok = match g {
-                urdf_rs::Geometry::Box { size } => size.0.iter().all(|x| x.is_finite() && *x >= 0.0),
-                urdf_rs::Geometry::Cylinder { radius, length }
-                | urdf_rs::Geometry::Capsule { radius, length } => {
-                    [*radius, *length].iter().all(|x| x.is_finite() && *x >= 0.0)
+                urdf_rs::Geometry::Box { size } => {
+                    size.0.iter().all(|x| x.is_finite() && *x >= 0.0)
                 }
+                urdf_rs::Geometry::Cylinder { radius, length }
+                | urdf_rs::Geometry::Capsule { radius, length } => [*radius, *length]
+                    .iter()
+                    .all(|x| x.is_finite() && *x >= 0.0),
                 urdf_rs::Geometry::Sphere { radius } => radius.is_finite() && *radius >= 0.0,
                 urdf_rs::Geometry::Mesh { scale, .. } => {
                     scale.as_ref().is_none_or(|s| finite3(&s.0))

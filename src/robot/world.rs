@@ -453,7 +453,9 @@ impl RobotWorld {
         world.impose_q();
         // Armature from the joint-space mass matrix at the start pose
         // (`[robot] armature_ratio`, default by structure).
-        let ratio = cfg.armature_ratio.unwrap_or(default_armature_ratio(&world.model.chain));
+        let ratio = cfg
+            .armature_ratio
+            .unwrap_or(default_armature_ratio(&world.model.chain));
         if ratio > 0.0 {
             let m = super::inertia::mass_matrix(&world.model, &world.q);
             let a = super::inertia::armature(&m, ratio);

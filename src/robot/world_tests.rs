@@ -126,7 +126,10 @@ fn fixed_joints_anywhere_and_massless_links_build_a_world() {
     let model = RobotModel::parse(&text, "t.urdf", Path::new("."), "camera").unwrap();
     assert_eq!(model.chain.dof(), 6);
     assert!(
-        model.warnings.iter().any(|w| w.contains("`l5`") && w.contains("no mass")),
+        model
+            .warnings
+            .iter()
+            .any(|w| w.contains("`l5`") && w.contains("no mass")),
         "{:?}",
         model.warnings
     );

@@ -126,9 +126,8 @@ pub fn build_world(v: &ValidatedScenario) -> Result<BuiltWorld, InputError> {
                 .map_err(|e| at(e.in_section("kinematic")))?,
         ),
         WorldKind::Robot => {
-            let setup = robot_setup(v).ok_or_else(|| {
-                InputError::plain(&loaded.source, "the robot was not validated")
-            })?;
+            let setup = robot_setup(v)
+                .ok_or_else(|| InputError::plain(&loaded.source, "the robot was not validated"))?;
             let exp = RobotExperiment::new(&setup).map_err(|e| match e {
                 SetupError::Field(f) => at(f),
                 SetupError::Robot(r) => crate::scenario::robot_input_error(loaded, &r),

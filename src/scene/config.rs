@@ -34,7 +34,8 @@ pub enum ClutterKind {
 #[serde(deny_unknown_fields, default)]
 pub struct TextureConfig {
     /// Size in metres of the finest feature (lattice spacing of the finest
-    /// octave). Default 0.01.
+    /// octave). Default 0.01 on the floor (the clutter's and the moving
+    /// box's textures have their own defaults).
     pub scale: f64,
     /// Relative contrast: the albedo is `gray * (1 + contrast * n)` with the
     /// noise `n` in [-1, 1]. In [0, 1). Default 0.9.

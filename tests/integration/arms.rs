@@ -200,30 +200,7 @@ fn default_gains_track_the_twist_on_every_arm() {
         ("builtin:iiwa", "lbr_iiwa_link_7", IIWA_Q.to_vec()),
     ] {
         let mut w = arm(urdf, link, &q, Drive::Motor);
-        let v = [0.02, 0.0, -0.045];
-        let (mut rot, mut pair) = (0.0f64, 0.0f64);
-        for k in 0..24 {
-            let wk = if k % 2 == 0 {
-                [0.15, -0.1, 0.0]
-            } else {
-                [-0.05, 0.28, 0.0]
-            };
-            let cmd = CameraTwist {
-                linear_world: v,
-                angular_camera: wk,
-            };
-            let norm = (v.iter().chain(&wk).map(|x| x * x).sum::<f64>()).sqrt();
-            let r = w.step(cmd, 0.1).unwrap();
-            let mean = (r.mean_linear_error.powi(2) + r.mean_angular_error.powi(2)).sqrt();
-            rot = rot.max(mean / norm);
-            let still = CameraTwist {
-                linear_world: v,
-                angular_camera: [0.0; 3],
-            };
-            w.step(still, 0.05).unwrap();
-            let r = w.step(still, 0.1).unwrap();
-            pair = pair.max(r.mean_angular_error);
-        }
+        let (rot, pair) = tracking(&mut w);
         eprintln!(
             "{urdf}: worst mean twist error over a period {:.1}% of the command, rotation in the pair {pair:.5} rad/s",
             100.0 * rot
@@ -513,7 +490,13 @@ fn default_gains_track_the_twist_on_corpus_arms() {
         worst.push((file, rot, pair));
     }
     for (file, rot, pair) in worst {
-        assert!(rot <= 0.10, "{file}: mean twist error {rot:.3} of the command");
-        assert!(pair <= 0.005, "{file}: {pair} rad/s of rotation in the pair");
+        assert!(
+            rot <= 0.10,
+            "{file}: mean twist error {rot:.3} of the command"
+        );
+        assert!(
+            pair <= 0.005,
+            "{file}: {pair} rad/s of rotation in the pair"
+        );
     }
 }

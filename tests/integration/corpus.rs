@@ -1059,12 +1059,55 @@ fn robot_start_is_reached_by_inverse_kinematics_on_every_arm() {
     eprintln!("[robot.start] on the corpus: worst {worst_mm:.2e} mm, {worst_deg:.2e}°");
 }
 
-/// The corpus scenarios (Eq. 22, affine estimator, discrete control, motor
-/// drive, started by `[robot.start]` only) run through the library as
-/// `dynservo run` does, without a recording, and each converges: final
+/// An arm's scenario with the law `law`: `"vel22"` as written (affine
+/// estimator), or `"foe"` (Eq. 8 on the sign-count FOE estimator), from a
+/// temporary copy whose URDF path is absolute.
+fn load_with_law(arm: &Arm, law: &str) -> dynservo::scenario::LoadedScenario {
+    let path = scenario_path(arm);
+    if law == "vel22" {
+        return dynservo::scenario::load(path.to_str().unwrap()).unwrap();
+    }
+    let text = std::fs::read_to_string(&path).unwrap();
+    let urdf = corpus_dir().join(arm.file);
+    let text = text
+        .replace("name = \"vel22\"", &format!("name = \"{law}\""))
+        .replace("method = \"affine\"", "method = \"foe\"")
+        .replace(
+            &format!("urdf = \"{}\"", arm.file),
+            &format!("urdf = \"{}\"", urdf.display()),
+        );
+    assert!(text.contains("method = \"foe\"") && text.contains(&format!("name = \"{law}\"")));
+    let d = crate::common::tmpdir(&format!("corpus-{law}-{}", arm.file));
+    let f = d.join(arm.file.replace(".urdf", ".toml"));
+    std::fs::write(&f, text).unwrap();
+    dynservo::scenario::load(f.to_str().unwrap()).unwrap()
+}
+
+/// The corpus scenarios (Eq. 22 on the affine estimator, discrete control,
+/// motor drive, started by `[robot.start]` only) run through the library
+/// as `dynservo run` does, without a recording, and each converges: final
 /// angle ≤ 1°.
 #[test]
 fn corpus_scenarios_converge_from_their_robot_start() {
+    corpus_runs_converge("vel22");
+}
+
+/// Known gap: the same scenarios with the FOE law (Eq. 8, sign-count FOE
+/// estimator, λ = 1) should each converge to ≤ 1° from their
+/// `[robot.start]`. Measured: xArm7 0.97°, UR5 1.09°, Gen3 1.17°, xArm6
+/// 1.99°, xArm6 with gripper 2.86° (all still closing in after 100
+/// iterations), IRB 120 19.8°. With λ = 2 the UR5 reaches 1.5° in 30
+/// iterations and then creeps to 1.03°: the sign-count FOE settles about
+/// 1° off on these views (camera 1.0–1.1 m up, 65° down, 0.03 m/s), where
+/// the AFMA6's `robot-foe` ends 0.40°. This test asserts the target and is
+/// expected to fail; it fails (`should_panic` not met) once the gap closes.
+#[test]
+#[should_panic(expected = "foe: not converged to 1°")]
+fn known_gap_corpus_scenarios_converge_with_the_foe_law() {
+    corpus_runs_converge("foe");
+}
+
+fn corpus_runs_converge(law: &str) {
     let results = std::sync::Mutex::new(Vec::new());
     let next = std::sync::atomic::AtomicUsize::new(0);
     std::thread::scope(|s| {
@@ -1074,8 +1117,7 @@ fn corpus_scenarios_converge_from_their_robot_start() {
                 let Some(arm) = ARMS.get(i) else {
                     break;
                 };
-                let path = scenario_path(arm);
-                let loaded = dynservo::scenario::load(path.to_str().unwrap()).unwrap();
+                let loaded = load_with_law(arm, law);
                 let opts = dynservo::run::RunOptions {
                     no_recording: true,
                     ..Default::default()
@@ -1097,7 +1139,7 @@ fn corpus_scenarios_converge_from_their_robot_start() {
         match r {
             Ok(s) => {
                 eprintln!(
-                    "{file}: {} after {} iterations, final angle {:.3}° ({:.1} s)",
+                    "{law} {file}: {} after {} iterations, final angle {:.3}° ({:.1} s)",
                     s.status,
                     s.iterations,
                     s.final_angle_deg,
@@ -1110,5 +1152,5 @@ fn corpus_scenarios_converge_from_their_robot_start() {
             Err(e) => failed.push(format!("{file}: {e}")),
         }
     }
-    assert!(failed.is_empty(), "not converged to 1°: {failed:#?}");
+    assert!(failed.is_empty(), "{law}: not converged to 1°: {failed:#?}");
 }

@@ -82,8 +82,7 @@ fn every_builtin_gives_its_golden_csv() {
 /// Whether `DYNSERVO_BLESS` names this built-in (a comma-separated list of
 /// names; no wildcard).
 fn blessed(name: &str) -> bool {
-    std::env::var("DYNSERVO_BLESS")
-        .is_ok_and(|v| v.split(',').any(|n| n.trim() == name))
+    std::env::var("DYNSERVO_BLESS").is_ok_and(|v| v.split(',').any(|n| n.trim() == name))
 }
 
 /// A run's JSON summary, less its recording path (absent with no recording).

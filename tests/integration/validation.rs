@@ -296,7 +296,11 @@ fn robot_start_is_solved_or_refused_at_its_line() {
     let good = robot_variant(&[("q_start", "")]) + start;
     std::fs::write(d.join("good.toml"), &good).unwrap();
     let out = dynservo(&["show", "good.toml"], &d);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("# q_start = ["), "{text}");
     assert!(
@@ -304,7 +308,11 @@ fn robot_start_is_solved_or_refused_at_its_line() {
         "{text}"
     );
     let out = dynservo(&["run", "good.toml", "--quiet", "--json", "g.json"], &d);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("g.json")).unwrap()).unwrap();
     assert_eq!(s["status"], "converged");
@@ -313,14 +321,16 @@ fn robot_start_is_solved_or_refused_at_its_line() {
     let cases: [(&str, String, &str, &str); 3] = [
         (
             "unreachable",
-            robot_variant(&[("q_start", "")])
-                + &start.replace("1.35", "3.0"),
+            robot_variant(&[("q_start", "")]) + &start.replace("1.35", "3.0"),
             "robot.start",
             "closest pose found is",
         ),
         (
             "both",
-            good.replace("[robot]\n", "[robot]\nq_start = [-0.6, 0.0, 0.45, 0.0, 1.047, 0.0]\n"),
+            good.replace(
+                "[robot]\n",
+                "[robot]\nq_start = [-0.6, 0.0, 0.45, 0.0, 1.047, 0.0]\n",
+            ),
             "robot.start",
             "not both",
         ),
@@ -346,7 +356,9 @@ fn robot_start_is_solved_or_refused_at_its_line() {
             .unwrap();
         assert!(err.contains(&format!("{f}:")), "{what}: {err}");
         assert!(
-            err.split(':').nth(2).is_some_and(|l| l.trim().parse::<usize>().is_ok_and(|n| n >= line)),
+            err.split(':')
+                .nth(2)
+                .is_some_and(|l| l.trim().parse::<usize>().is_ok_and(|n| n >= line)),
             "{what}: {err}"
         );
     }
