@@ -18,9 +18,10 @@ use glam::{DMat3, DVec3};
 use nalgebra::DMatrix;
 use rapier3d_urdf::urdf_rs;
 
-/// `M(q)` (N × N, chain order of the actuated joints) of `model` at `q`.
-pub fn mass_matrix(model: &RobotModel, q: &[f64]) -> DMatrix<f64> {
-    let (robot, _) = model.physics_robot();
+/// `M(q)` (N × N, chain order of the actuated joints) of `model` at `q`;
+/// `robot` is the model as the physics has it (the first value of
+/// [`RobotModel::physics_robot`], which the world builds from once).
+pub fn mass_matrix(model: &RobotModel, robot: &urdf_rs::Robot, q: &[f64]) -> DMatrix<f64> {
     let chain = &model.chain;
     let n = chain.dof();
     let mut m = DMatrix::zeros(n, n);
@@ -116,7 +117,8 @@ mod tests {
         let m =
             RobotModel::parse(&urdf6("", "revolute"), "t.urdf", Path::new("."), "camera").unwrap();
         let q = [0.1, -0.2, 0.3, 0.4, -0.5, 0.6];
-        let mm = mass_matrix(&m, &q);
+        let (robot, _) = m.physics_robot();
+        let mm = mass_matrix(&m, &robot, &q);
         assert!((mm[(0, 0)] - 6.0).abs() < 1e-12, "{mm}");
         assert!((mm[(1, 1)] - 5.0).abs() < 1e-12, "{mm}");
         assert!(mm[(0, 1)].abs() < 1e-12, "{mm}");

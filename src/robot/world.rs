@@ -200,7 +200,7 @@ pub const ARTICULATED_KP: f64 = 130000.0;
 /// 0 for a Cartesian one (its joints barely couple: see
 /// [`default_motor_gains`]).
 pub fn default_armature_ratio(chain: &super::Chain) -> f64 {
-    if default_motor_gains(chain).1 == 1 {
+    if is_cartesian(chain) {
         0.0
     } else {
         super::inertia::ARTICULATED_ARMATURE_RATIO
@@ -216,14 +216,20 @@ pub fn default_armature_ratio(chain: &super::Chain) -> f64 {
 /// the Cartesian setting an articulated arm leaks up to 0.04 rad/s of
 /// rotation into a pure translation; with its own, below 0.004.
 pub fn default_motor_gains(chain: &super::Chain) -> (f64, usize) {
-    let prismatic = (0..chain.dof())
-        .filter(|&k| chain.actuated_joint(k).kind == JointKind::Prismatic)
-        .count();
-    if prismatic >= 3 {
+    if is_cartesian(chain) {
         (CARTESIAN_KP, 1)
     } else {
         (ARTICULATED_KP, 2)
     }
+}
+
+/// Whether at least three prismatic joints on the chain carry the
+/// translation (the AFMA6 gantry): the joints barely couple.
+pub fn is_cartesian(chain: &super::Chain) -> bool {
+    (0..chain.dof())
+        .filter(|&k| chain.actuated_joint(k).kind == JointKind::Prismatic)
+        .count()
+        >= 3
 }
 
 fn to_rapier_pose(p: &Pose) -> rapier3d::math::Pose {
@@ -457,7 +463,7 @@ impl RobotWorld {
             .armature_ratio
             .unwrap_or(default_armature_ratio(&world.model.chain));
         if ratio > 0.0 {
-            let m = super::inertia::mass_matrix(&world.model, &world.q);
+            let m = super::inertia::mass_matrix(&world.model, &robot, &world.q);
             let a = super::inertia::armature(&m, ratio);
             let act = world.act.clone();
             let mb = Self::multibody_in(&mut world.physics.multibody_joints, world.multibody);
